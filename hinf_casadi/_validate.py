@@ -1,0 +1,45 @@
+"""Small validation helpers shared by the constructors (private)."""
+
+from __future__ import annotations
+
+import math
+
+from .exceptions import ParameterError
+
+
+def finite(name: str, value) -> float:
+    """Return ``value`` as float, raising ParameterError unless it is finite."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ParameterError(f"{name} must be finite, got {x!r}")
+    return x
+
+
+def positive(name: str, value, unit: str = "") -> float:
+    """Finite and > 0."""
+    x = finite(name, value)
+    if x <= 0:
+        raise ParameterError(f"{name} = {x!r} {unit}".rstrip() + "; allowed range: > 0")
+    return x
+
+
+def nonnegative(name: str, value, unit: str = "") -> float:
+    """Finite and >= 0."""
+    x = finite(name, value)
+    if x < 0:
+        raise ParameterError(f"{name} = {x!r} {unit}".rstrip() + "; allowed range: >= 0")
+    return x
+
+
+def in_range(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=False) -> float:
+    """Finite and inside [lo, hi] (ends open as requested)."""
+    x = finite(name, value)
+    bad = (x <= lo if lo_open else x < lo) or (x >= hi if hi_open else x > hi)
+    if bad:
+        lb = "(" if lo_open else "["
+        rb = ")" if hi_open else "]"
+        raise ParameterError(f"{name} = {x!r}; allowed range: {lb}{lo}, {hi}{rb}")
+    return x

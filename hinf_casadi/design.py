@@ -1,0 +1,82 @@
+"""The result of every synthesis path: a frozen :class:`Design`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from .plant import GeneralizedPlant
+
+__all__ = ["Design"]
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A synthesized controller with its independent certificate.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        K in the plant's original units, u = K y' (positive feedback, Fig. 4(b)).
+    gamma : float
+        Closed-loop H-infinity norm ||F_l(G, K)||_inf recomputed independently
+        by :func:`hinf_casadi.hinf_norm` (``inf`` if the loop is unstable).
+        Never the solver's own claim.
+    gamma_bound : float or None
+        What the solver claimed (Riccati gamma, LMI/NLP bound), if any.
+    peak_frequency_hz : float
+        Frequency (Hz) where the certified closed-loop norm peaks.
+    closed_loop_poles : numpy.ndarray
+        Eigenvalues (rad/s) of the closed-loop A matrix.
+    stable : bool
+        All closed-loop poles strictly in the open left half-plane.
+    method : str
+        ``"riccati"``, ``"lmi"`` or ``"casadi"`` (fixed order).
+    order : int
+        Controller order (number of states).
+    solver_status : str
+        The solver's own return status.
+    iterations : int or None
+        Solver iterations (gamma-iteration steps, IPOPT iterations, ...).
+    wall_time : float
+        Wall time in seconds, including the certificate.
+    seed : int or None
+        Random seed used (fixed-order restarts), else ``None``.
+    plant : GeneralizedPlant
+        The plant it was designed for (original, unscaled).
+    settings : dict
+        Options that produced it (method options, IPOPT options, scaling, ...).
+    """
+
+    controller: ct.StateSpace
+    gamma: float
+    gamma_bound: float | None
+    peak_frequency_hz: float
+    closed_loop_poles: np.ndarray
+    stable: bool
+    method: str
+    order: int
+    solver_status: str
+    iterations: int | None
+    wall_time: float
+    seed: int | None
+    plant: GeneralizedPlant
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True when the closed loop is stable and gamma is finite."""
+        return bool(self.stable and math.isfinite(self.gamma))
+
+    def summary(self) -> str:
+        """One-line human-readable summary."""
+        return (
+            f"{self.method} order {self.order}: gamma = {self.gamma:.6g} "
+            f"(claimed {self.gamma_bound if self.gamma_bound is not None else 'n/a'}), "
+            f"peak at {self.peak_frequency_hz:.4g} Hz, "
+            f"{'stable' if self.stable else 'UNSTABLE'}, {self.wall_time:.3f} s, "
+            f"status {self.solver_status!r}"
+        )

@@ -1,0 +1,94 @@
+"""Linear fractional transformations and frequency responses that stay accurate
+on stiff plants (private helpers shared by synthesis, certificate and analysis)."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from .exceptions import ParameterError
+
+__all__ = ["lower_lft", "freqresp", "check_controller"]
+
+
+def check_controller(plant, controller: ct.StateSpace) -> tuple:
+    """Validate a controller's I/O size against a plant; return its float matrices."""
+    if not isinstance(controller, ct.StateSpace):
+        if isinstance(controller, ct.TransferFunction):
+            controller = ct.ss(controller)
+        else:
+            raise TypeError(
+                f"controller must be a control.StateSpace, got {type(controller).__name__}"
+            )
+    if controller.ninputs != plant.nmeas or controller.noutputs != plant.ncon:
+        raise ParameterError(
+            f"controller has {controller.ninputs} inputs and {controller.noutputs} outputs; "
+            f"the plant needs {plant.nmeas} input(s) (measurements) and {plant.ncon} output(s) "
+            "(control)"
+        )
+    if not controller.isctime():
+        raise ParameterError("controller must be continuous-time (dt = 0)")
+    return tuple(np.asarray(M, dtype=float).reshape(s) for M, s in (
+        (controller.A, (controller.nstates, controller.nstates)),
+        (controller.B, (controller.nstates, plant.nmeas)),
+        (controller.C, (plant.ncon, controller.nstates)),
+        (controller.D, (plant.ncon, plant.nmeas)),
+    ))
+
+
+def lower_lft(plant, controller: ct.StateSpace) -> ct.StateSpace:
+    """F_l(G, K) for u = K y (positive feedback convention, as the paper's Fig. 4(b)).
+
+    Requires I - D22 D_K to be invertible (well-posedness).
+    """
+    Ak, Bk, Ck, Dk = check_controller(plant, controller)
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = plant.blocks()
+    n, nk = A.shape[0], Ak.shape[0]
+    ny = C2.shape[0]
+    M = np.eye(ny) - D22 @ Dk
+    if np.linalg.cond(M) > 1e12:
+        raise ParameterError("the loop is ill-posed: I - D22 D_K is singular")
+    Minv = np.linalg.inv(M)
+    # y = Minv (C2 x + D22 Ck xk + D21 w);  u = Ck xk + Dk y
+    Yx = Minv @ np.hstack([C2, D22 @ Ck]) if nk else Minv @ C2
+    Yw = Minv @ D21
+    Ux = (np.hstack([Dk @ Minv @ C2, Ck + Dk @ Minv @ D22 @ Ck]) if nk else Dk @ Minv @ C2)
+    Uw = Dk @ Yw
+    Acl = np.zeros((n + nk, n + nk))
+    Acl[:n, :n] = A
+    Acl += np.vstack([B2 @ Ux, (Bk @ Yx) if nk else np.zeros((0, n + nk))])
+    if nk:
+        Acl[n:, n:] += Ak
+    Bcl = np.vstack([B1 + B2 @ Uw, Bk @ Yw])
+    Ccl = np.hstack([C1, np.zeros((C1.shape[0], nk))]) + D12 @ Ux
+    Dcl = D11 + D12 @ Uw
+    sys = plant.system
+    m1 = sys.ninputs - plant.ncon
+    p1 = sys.noutputs - plant.nmeas
+    return ct.ss(Acl, Bcl, Ccl, Dcl, inputs=list(sys.input_labels[:m1]),
+                 outputs=list(sys.output_labels[:p1]), name="closed_loop")
+
+
+def freqresp(sys: ct.StateSpace, omega) -> np.ndarray:
+    """Frequency response C (jw I - A)^-1 B + D at rad/s ``omega``, shape (nw, ny, nu).
+
+    Uses a Hessenberg reduction of A and one solve per frequency, which is
+    accurate for stiff systems where polynomial evaluation is not.
+    """
+    import scipy.linalg as sl
+
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    n = A.shape[0]
+    out = np.empty((omega.size, D.shape[0], D.shape[1]), dtype=complex)
+    if n == 0:
+        out[:] = D
+        return out
+    H, Z = sl.hessenberg(A, calc_q=True)
+    Bt = Z.T @ B
+    Ct = C @ Z
+    eye = np.eye(n)
+    for i, w in enumerate(omega):
+        X = sl.solve(1j * w * eye - H, Bt)
+        out[i] = Ct @ X + D
+    return out
