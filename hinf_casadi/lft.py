@@ -8,7 +8,7 @@ import numpy as np
 
 from .exceptions import ParameterError
 
-__all__ = ["lower_lft", "freqresp", "check_controller"]
+__all__ = ["lower_lft", "freqresp", "check_controller", "balance_states"]
 
 
 def check_controller(plant, controller: ct.StateSpace) -> tuple:
@@ -69,17 +69,54 @@ def lower_lft(plant, controller: ct.StateSpace) -> ct.StateSpace:
                  outputs=list(sys.output_labels[:p1]), name="closed_loop")
 
 
+def balance_states(A, B, C, sweeps=50, max_log2=60):
+    """Diagonal power-of-two T balancing rows/columns of [[A, B], [C, 0]] over states.
+
+    Osborne-type sweeps on the state indices only (inputs and outputs keep
+    their scale); each factor is clamped to 2**+-max_log2 so that a state
+    weakly coupled to the ports cannot drift without bound.
+    """
+    n = A.shape[0]
+    lt = np.zeros(n)
+    A, B, C = A.copy(), B.copy(), C.copy()
+    for _ in range(sweeps):
+        changed = False
+        for i in range(n):
+            r = np.sqrt(np.sum(np.delete(A[i], i) ** 2) + np.sum(B[i] ** 2))
+            c = np.sqrt(np.sum(np.delete(A[:, i], i) ** 2) + np.sum(C[:, i] ** 2))
+            if r == 0 or c == 0 or not np.isfinite(r * c):
+                continue
+            step = np.round(0.5 * np.log2(r / c))
+            step = np.clip(lt[i] + step, -max_log2, max_log2) - lt[i]
+            if step != 0:
+                f = 2.0**step
+                # x_i = f x~_i : row i of A, B divided by f, column i of A, C times f
+                A[i, :] /= f
+                A[:, i] *= f
+                B[i, :] /= f
+                C[:, i] *= f
+                lt[i] += step
+                changed = True
+        if not changed:
+            break
+    return A, B, C, 2.0**lt
+
+
 def freqresp(sys: ct.StateSpace, omega) -> np.ndarray:
     """Frequency response C (jw I - A)^-1 B + D at rad/s ``omega``, shape (nw, ny, nu).
 
-    Uses a Hessenberg reduction of A and one solve per frequency, which is
-    accurate for stiff systems where polynomial evaluation is not.
+    The realization is first balanced by an exact power-of-two diagonal
+    similarity, then reduced to Hessenberg form, and one solve is made per
+    frequency; this stays accurate for stiff systems (entries up to 1e16 here)
+    where polynomial evaluation is not.
     """
     import scipy.linalg as sl
 
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     n = A.shape[0]
+    if n:
+        A, B, C, _ = balance_states(A, B, C)
     out = np.empty((omega.size, D.shape[0], D.shape[1]), dtype=complex)
     if n == 0:
         out[:] = D

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import _validate as v
 from .exceptions import ParameterError
+from .lft import balance_states as _balance_states
 from .plant import GeneralizedPlant
 
 __all__ = ["PlantScaling", "scale_plant"]
@@ -70,39 +71,6 @@ class PlantScaling:
         D2 = su[:, None] * D * sy_inv[None, :]
         return ct.ss(A2, B2, C2, D2, inputs=list(K.input_labels), outputs=list(K.output_labels),
                      name=K.name)
-
-
-def _balance_states(A, B, C, sweeps=50, max_log2=60):
-    """Diagonal power-of-two T balancing rows/columns of [[A, B], [C, 0]] over states.
-
-    Osborne-type sweeps on the state indices only (inputs and outputs keep
-    their scale); each factor is clamped to 2**+-max_log2 so that a state
-    weakly coupled to the ports cannot drift without bound.
-    """
-    n = A.shape[0]
-    lt = np.zeros(n)
-    A, B, C = A.copy(), B.copy(), C.copy()
-    for _ in range(sweeps):
-        changed = False
-        for i in range(n):
-            r = np.sqrt(np.sum(np.delete(A[i], i) ** 2) + np.sum(B[i] ** 2))
-            c = np.sqrt(np.sum(np.delete(A[:, i], i) ** 2) + np.sum(C[:, i] ** 2))
-            if r == 0 or c == 0 or not np.isfinite(r * c):
-                continue
-            step = np.round(0.5 * np.log2(r / c))
-            step = np.clip(lt[i] + step, -max_log2, max_log2) - lt[i]
-            if step != 0:
-                f = 2.0**step
-                # x_i = f x~_i : row i of A, B divided by f, column i of A, C times f
-                A[i, :] /= f
-                A[:, i] *= f
-                B[i, :] /= f
-                C[:, i] *= f
-                lt[i] += step
-                changed = True
-        if not changed:
-            break
-    return A, B, C, 2.0**lt
 
 
 def scale_plant(
