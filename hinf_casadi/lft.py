@@ -39,7 +39,21 @@ def check_controller(plant, controller: ct.StateSpace) -> tuple:
 def lower_lft(plant, controller: ct.StateSpace) -> ct.StateSpace:
     """F_l(G, K) for u = K y (positive feedback convention, as the paper's Fig. 4(b)).
 
-    Requires I - D22 D_K to be invertible (well-posedness).
+    Parameters
+    ----------
+    plant : GeneralizedPlant
+    controller : control.StateSpace
+        K with ``plant.nmeas`` inputs and ``plant.ncon`` outputs.
+
+    Returns
+    -------
+    control.StateSpace
+        Exogenous inputs to performance outputs, states [plant; controller].
+
+    Raises
+    ------
+    ParameterError
+        Wrong controller size, or an ill-posed loop (I - D22 D_K singular).
     """
     Ak, Bk, Ck, Dk = check_controller(plant, controller)
     A, B1, B2, C1, C2, D11, D12, D21, D22 = plant.blocks()
@@ -104,6 +118,13 @@ def balance_states(A, B, C, sweeps=50, max_log2=60):
 
 def freqresp(sys: ct.StateSpace, omega) -> np.ndarray:
     """Frequency response C (jw I - A)^-1 B + D at rad/s ``omega``, shape (nw, ny, nu).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Continuous-time system.
+    omega : float or array_like
+        Frequencies in rad/s.
 
     The realization is first balanced by an exact power-of-two diagonal
     similarity, then reduced to Hessenberg form, and one solve is made per

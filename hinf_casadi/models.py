@@ -231,7 +231,18 @@ def vco_state_space(actuator: ProofMassActuator, vs: VirtualStructure) -> ct.Sta
 
 
 def transmissibility(actuator: ProofMassActuator, vs: VirtualStructure) -> ct.TransferFunction:
-    """T_xv x1(s) = X_v(s)/X_1(s) of eq (3) as a transfer function."""
+    """T_xv x1(s) = X_v(s)/X_1(s) of eq (3) as a transfer function.
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+    vs : VirtualStructure
+
+    Returns
+    -------
+    control.TransferFunction
+        Dimensionless, input ``x_1``, output ``x_v``; ~1 inside :func:`valid_band` (eq (4)).
+    """
     _check_pair(actuator, vs)
     m0, k0, c0 = actuator.mass, actuator.stiffness, actuator.damping
     mv, kv, cv = vs.mass, vs.stiffness, vs.damping
@@ -276,6 +287,11 @@ def valid_band(actuator: ProofMassActuator, vs: VirtualStructure) -> tuple[float
     because they are reproducible and are what :func:`check_design_condition`
     tests against.
 
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+    vs : VirtualStructure
+
     Returns
     -------
     (f_low, f_high) : tuple of float
@@ -293,6 +309,18 @@ def check_design_condition(
 
     The message names the violating edge, the valid band and the violation
     in Hz and as a fraction.
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+    vs : VirtualStructure
+    f_low, f_high : float
+        Lower and upper edge of the control band in Hz (Omega_1, Omega_2 of eq (9)).
+
+    Raises
+    ------
+    ParameterError
+        If an edge violates eq (9) or the band is empty.
     """
     f_low = v.positive("f_low", f_low, "Hz")
     f_high = v.positive("f_high", f_high, "Hz")

@@ -55,6 +55,8 @@ class GeneralizedPlant:
         Weights on the virtual-structure acceleration and on the control input.
     name : str
         Short identifier (``"controller2"``, ``"controller1"``, or user's).
+    meta : dict
+        Free-form provenance (e.g. ``meta["scaling"]`` on a scaled copy).
     """
 
     system: ct.StateSpace

@@ -118,7 +118,15 @@ def _require_cv_zero(vs: VirtualStructure) -> None:
 
 
 def nominal_tf(actuator: ProofMassActuator, vs: VirtualStructure) -> ct.TransferFunction:
-    """P(s) of eq (12): control force u (N) to virtual-structure acceleration (m/s^2)."""
+    """P(s) of eq (12): control force u (N) to virtual-structure acceleration (m/s^2).
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+        Nominal actuator (k_0n, c_0n).
+    vs : VirtualStructure
+        Virtual structure with c_v = 0.
+    """
     _check_pair(actuator, vs)
     _require_cv_zero(vs)
     return ct.tf([-actuator.mass, 0, 0, 0, 0], _den(actuator, vs), inputs="u", outputs="a_v")
@@ -127,7 +135,17 @@ def nominal_tf(actuator: ProofMassActuator, vs: VirtualStructure) -> ct.Transfer
 def weight_tf(
     actuator: ProofMassActuator, vs: VirtualStructure, uncertainty: ActuatorUncertainty
 ) -> ct.TransferFunction:
-    """W(s) = [W_1(s); W_2(s)] of eq (13) (dimensionless, input y', outputs z_e1, z_e2)."""
+    """W(s) = [W_1(s); W_2(s)] of eq (13) (input y' in m/s^2, outputs z_e1, z_e2).
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+        Nominal actuator.
+    vs : VirtualStructure
+        Virtual structure with c_v = 0.
+    uncertainty : ActuatorUncertainty
+        Maximum errors (k_e, c_e).
+    """
     _check_pair(actuator, vs)
     _require_cv_zero(vs)
     m0, mv, kv = actuator.mass, vs.mass, vs.stiffness
@@ -148,6 +166,15 @@ def perturbed_tf(
     """P~(s) directly from the perturbed equations of motion (not through eq 11).
 
     u -> a_v of eqs (6)-(8) with k_0m, c_0m of eq (10) substituted.
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+        Nominal actuator.
+    vs : VirtualStructure
+    uncertainty : ActuatorUncertainty
+    delta_k, delta_c : float
+        Normalized errors of eq (10), usually in [-1, 1].
     """
     act = uncertainty.actual(actuator, delta_k, delta_c)
     G = vco_state_space_u_to_av(act, vs)
@@ -166,6 +193,12 @@ def weight_state_space(
     actuator: ProofMassActuator, vs: VirtualStructure, uncertainty: ActuatorUncertainty
 ) -> ct.StateSpace:
     """Physical 4-state realization of W(s), eqs (16)-(17) sharing one state vector.
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+    vs : VirtualStructure
+    uncertainty : ActuatorUncertainty
 
     Writing the spring/damper error as an extra force f_e = Delta_k k_e r +
     Delta_c c_e r' on the stroke r = x_v - x_0 (it acts in the same direction

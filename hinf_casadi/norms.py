@@ -1,0 +1,464 @@
+"""An independent H-infinity norm certificate for continuous-time state-space systems.
+
+Every synthesis path in this package reports ``gamma`` = ||F_l(G, K)||_inf of
+its closed loop (the quantity bounded in eqs 16-18 of the paper) recomputed
+here, never taken from the solver. The closed loops of the paper have poles
+from about 21 Hz to 42 kHz (|p| ~ 1e2 ... 3e5 rad/s), matrix entries up to
+1e15 and feed-through terms up to 1e5, so the algorithm below is a level-set
+(Hamiltonian) method with explicit safeguards for stiff and lightly damped
+systems:
+
+1. **Stability.** Poles come from a balanced, time-scaled copy of A. A pole p
+   counts as unstable when ``Re p >= -(1e-12 |p| + 100 eps ||A~|| w0)``
+   (relative part: lightly damped poles with damping ratio down to ~1e-12
+   stay stable; absolute part: a pole within rounding error of s = 0 is
+   unstable). An unstable (or marginally stable) system has norm ``inf``.
+   This is *internal* stability: an unstable mode hidden from the ports
+   still gives ``inf``.
+2. **Conditioning.** Time scaling s = w0 s~ with w0 the geometric mean of
+   the smallest and largest nonzero pole magnitude (the scaled poles straddle
+   |s~| = 1), then diagonal power-of-two state balancing of [[A, B], [C, 0]]
+   (exact in floating point). Neither changes the transfer function, so the
+   norm and (after multiplying by w0) the peak frequency are unchanged.
+3. **Lower bound.** sigma_max(G(j w)) evaluated at w = 0, w = inf
+   (sigma_max(D)), |p| and |Im p| of every pole, by one dense complex solve per
+   frequency on the balanced realization.
+4. **Level test** (Boyd-Balakrishnan 1990; Bruinsma-Steinbuch 1990). For a
+   level g > sigma_max(D), sigma_max(G(j w)) = g exactly when j w is an
+   eigenvalue of the Hamiltonian
+
+       H(g) = [[A + B R^-1 D' C~,  B R^-1 B'], [-C~' S^-1 C~, -(A + B R^-1 D' C~)']]
+
+   with C~ = C/g, D~ = D/g, R = I - D~'D~, S = I - D~ D~'. The test level is
+   g = (1 + rtol) * lower bound. **No imaginary-axis threshold is used:** the
+   imaginary part of *every* eigenvalue of H is a candidate crossing
+   frequency. A threshold on |Re lambda| can miss a true crossing whose
+   eigenvalue is perturbed off the axis by rounding; a superset of candidates
+   cannot, and a spurious candidate only costs one frequency evaluation.
+5. **Verification.** sigma_max is evaluated at every candidate and at the
+   (geometric) midpoint of consecutive candidates (arithmetic midpoint next
+   to w = 0). Because every true crossing is a candidate, each interval where
+   sigma_max > g contains a midpoint, so "all evaluations < g" certifies
+   ||G||_inf < g. Otherwise the best point becomes the new lower bound, it is
+   polished by a bounded Brent search on sigma_max between its neighbouring
+   candidates, and the test is repeated (quadratic convergence, usually
+   2-4 rounds).
+
+The returned value is always an *attained* value sigma_max(G(j w_peak)),
+i.e. a true lower bound, and when the certificate succeeds the true norm
+lies in [value, (1 + rtol) value].
+
+References
+----------
+S. Boyd, V. Balakrishnan, "A regularity result for the singular values of a
+transfer matrix and a quadratically convergent algorithm for computing its
+L-infinity norm", Systems & Control Letters 15 (1990) 1-7.
+N.A. Bruinsma, M. Steinbuch, "A fast algorithm to compute the H-infinity norm
+of a transfer function matrix", Systems & Control Letters 14 (1990) 287-293.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .exceptions import CertificateError, ParameterError
+
+__all__ = ["NormCertificate", "hinf_norm", "hinf_norm_certificate"]
+
+_EPS = float(np.finfo(float).eps)
+#: relative part of the stability tolerance (see module docstring, step 1)
+STABILITY_RTOL = 1e-12
+#: absolute part, in units of eps * ||A~|| of the balanced, time-scaled A
+STABILITY_ATOL_EPS = 100.0
+_CHUNK = 64  # frequencies per batched solve (bounds memory for large n)
+
+
+@dataclass(frozen=True)
+class NormCertificate:
+    """Result of :func:`hinf_norm_certificate`.
+
+    Attributes
+    ----------
+    value : float
+        ||G||_inf as returned by :func:`hinf_norm`: the largest
+        sigma_max(G(j w)) actually evaluated (an attained lower bound), ``inf``
+        for an unstable system.
+    omega_peak : float
+        Frequency (rad/s) where ``value`` is attained; ``inf`` when the
+        supremum is sigma_max(D) approached only as w -> inf, ``0.0`` for a
+        static gain or when the peak is at w = 0, ``nan`` if unstable.
+    lower, upper : float
+        Certified bounds: ``lower <= ||G||_inf <= upper``. ``upper`` is the
+        last level at which the Hamiltonian level test found no crossing
+        (``inf`` if the test never succeeded).
+    rtol : float
+        Requested relative accuracy: certified means
+        ``upper <= (1 + rtol) * lower``.
+    certified : bool
+        The level test confirmed ``upper`` within ``rtol`` of ``lower``.
+    stable : bool
+        All poles strictly in the open left half-plane (module docstring,
+        step 1).
+    spectral_abscissa : float
+        max Re p over the poles (rad/s); ``-inf`` for n = 0.
+    iterations : int
+        Number of Hamiltonian level tests performed.
+    evaluations : int
+        Number of frequencies at which sigma_max(G(j w)) was evaluated.
+    time_scale : float
+        w0 (rad/s) used internally (s = w0 s~).
+    axis_distance : float
+        At the final level, min |Re lambda| / max(|lambda|, 1) over the
+        Hamiltonian eigenvalues of the scaled system (diagnostic: how far the
+        spectrum is from the imaginary axis; ``nan`` if no test was run).
+    message : str
+        Human-readable account of how the result was obtained.
+    """
+
+    value: float
+    omega_peak: float
+    lower: float
+    upper: float
+    rtol: float
+    certified: bool
+    stable: bool
+    spectral_abscissa: float
+    iterations: int
+    evaluations: int
+    time_scale: float
+    axis_distance: float
+    message: str
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _as_statespace(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Validate ``sys`` and return float (A, B, C, D)."""
+    if isinstance(sys, ct.TransferFunction):
+        sys = ct.ss(sys)
+    if not isinstance(sys, ct.StateSpace):
+        raise TypeError(
+            f"sys must be a control.StateSpace (or TransferFunction), got {type(sys).__name__}"
+        )
+    if sys.isdtime(strict=True):
+        raise ParameterError(f"sys must be continuous-time (dt = 0), got dt = {sys.dt!r}")
+    n, m, p = sys.nstates, sys.ninputs, sys.noutputs
+    mats = []
+    for name, M, shape in (("A", sys.A, (n, n)), ("B", sys.B, (n, m)),
+                           ("C", sys.C, (p, n)), ("D", sys.D, (p, m))):
+        arr = np.asarray(M)
+        if np.iscomplexobj(arr):
+            if np.any(arr.imag != 0):
+                raise ParameterError(f"sys.{name} has complex entries; a real system is required")
+            arr = arr.real
+        arr = np.array(arr, dtype=float).reshape(shape)
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"sys.{name} contains non-finite entries")
+        mats.append(arr)
+    return tuple(mats)
+
+
+def _balance_states(A, B, C, sweeps=60):
+    """Power-of-two diagonal T (x = T x~) balancing rows/columns of [[A, B], [C, 0]].
+
+    Osborne sweeps over the state indices only; inputs and outputs keep their
+    scale, so the transfer function is unchanged (T is exact in binary).
+    """
+    n = A.shape[0]
+    A, B, C = A.copy(), B.copy(), C.copy()
+    for _ in range(sweeps):
+        changed = False
+        for i in range(n):
+            offr = np.sum(A[i] ** 2) - A[i, i] ** 2 + np.sum(B[i] ** 2)
+            offc = np.sum(A[:, i] ** 2) - A[i, i] ** 2 + np.sum(C[:, i] ** 2)
+            if not (offr > 0 and offc > 0 and math.isfinite(offr * offc)):
+                continue
+            step = round(0.25 * math.log2(offr / offc))
+            if step:
+                f = 2.0**step
+                A[i, :] /= f
+                A[:, i] *= f
+                B[i, :] /= f
+                C[:, i] *= f
+                changed = True
+        if not changed:
+            break
+    return A, B, C
+
+
+class _Evaluator:
+    """sigma_max(G(j w~)) on the balanced, time-scaled realization (w~ = w / w0)."""
+
+    def __init__(self, A, B, C, D):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.n = A.shape[0]
+        self.sd = float(np.linalg.norm(D, 2)) if D.size else 0.0
+        self.count = 0
+
+    def __call__(self, w):
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        out = np.empty(w.size)
+        fin = np.isfinite(w)
+        out[~fin] = self.sd
+        idx = np.flatnonzero(fin)
+        n = self.n
+        eye = np.eye(n)
+        for k in range(0, idx.size, _CHUNK):
+            sel = idx[k:k + _CHUNK]
+            M = 1j * w[sel, None, None] * eye[None] - self.A[None]
+            rhs = np.broadcast_to(self.B, (sel.size,) + self.B.shape)
+            X = np.linalg.solve(M, rhs)
+            G = self.C[None] @ X + self.D[None]
+            if min(G.shape[1:]) == 1:
+                out[sel] = np.sqrt(np.sum(np.abs(G) ** 2, axis=(1, 2)))
+            else:
+                out[sel] = np.linalg.svd(G, compute_uv=False)[:, 0]
+        self.count += w.size
+        return out
+
+
+def _hamiltonian_eigs(A, B, C, D, g):
+    """Eigenvalues of the level-g Hamiltonian (module docstring, step 4)."""
+    Cg, Dg = C / g, D / g
+    m, p = B.shape[1], C.shape[0]
+    R = np.eye(m) - Dg.T @ Dg
+    S = np.eye(p) - Dg @ Dg.T
+    # scalar similarity: balance the two off-diagonal blocks
+    nb, nc = np.linalg.norm(B), np.linalg.norm(Cg)
+    beta2 = nc / nb if nb > 0 and nc > 0 else 1.0
+    Ah = A + B @ np.linalg.solve(R, Dg.T @ Cg)
+    H12 = beta2 * (B @ np.linalg.solve(R, B.T))
+    H21 = -(Cg.T @ np.linalg.solve(S, Cg)) / beta2
+    H = np.block([[Ah, H12], [H21, -Ah.T]])
+    return np.linalg.eigvals(H)
+
+
+def _candidates(lams):
+    """Sorted nonnegative candidate crossing frequencies from all eigenvalues."""
+    w = np.unique(np.abs(lams.imag))
+    return w[np.isfinite(w)]
+
+
+def _midpoints(w):
+    """Midpoints of consecutive candidates: arithmetic next to 0, geometric elsewhere."""
+    w = np.concatenate([[0.0], w[w > 0]])
+    lo, hi = w[:-1], w[1:]
+    mid = np.where(lo > 0, np.sqrt(lo * np.maximum(hi, lo)), 0.5 * hi)
+    return mid
+
+
+def _refine(f, w_best, s_best, grid):
+    """Bounded Brent maximization of sigma_max between the neighbours of ``w_best``."""
+    grid = np.unique(np.concatenate([[0.0], grid[np.isfinite(grid)]]))
+    if not math.isfinite(w_best):
+        return w_best, s_best
+    lo_c = grid[grid < w_best]
+    hi_c = grid[grid > w_best]
+    lo = lo_c[-1] if lo_c.size else 0.0
+    hi = hi_c[0] if hi_c.size else (4.0 * w_best if w_best > 0 else 1.0)
+    if lo > 0:
+        # maximize in log-frequency: peaks of lightly damped modes are narrow
+        res = minimize_scalar(lambda t: -f(math.exp(t))[0], bounds=(math.log(lo), math.log(hi)),
+                              method="bounded", options={"xatol": 1e-12, "maxiter": 200})
+        w_new = math.exp(res.x)
+    else:
+        res = minimize_scalar(lambda x: -f(x)[0], bounds=(0.0, hi), method="bounded",
+                              options={"xatol": 1e-12 * hi, "maxiter": 200})
+        w_new = float(res.x)
+    s_new = float(-res.fun)
+    if s_new > s_best:
+        return w_new, s_new
+    return w_best, s_best
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> NormCertificate:
+    """H-infinity norm of a continuous-time system with certified bounds.
+
+    Computes ||G||_inf = sup_w sigma_max(G(j w)) for G(s) = C (sI - A)^-1 B + D
+    (the norm bounded by gamma in eqs 16-18) by a level-set / Hamiltonian
+    algorithm with time scaling, balancing and frequency-domain verification
+    of every candidate; see the module docstring for the method and
+    tolerances.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous-time, real, MIMO allowed, D != 0 allowed, n = 0 allowed.
+    rtol : float
+        Relative accuracy, in [1e-12, 0.1]: on success the true norm is in
+        ``[value, (1 + rtol) * value]``.
+    max_iter : int
+        Maximum number of Hamiltonian level tests (>= 1).
+
+    Returns
+    -------
+    NormCertificate
+        ``value``, ``omega_peak`` (rad/s), bounds and diagnostics. If the level
+        test did not confirm the bound within ``max_iter`` tests,
+        ``certified`` is False (``value`` is still an attained lower bound).
+
+    Raises
+    ------
+    TypeError
+        ``sys`` is not a python-control system.
+    ParameterError
+        Discrete-time system, complex or non-finite matrices, ``rtol`` or
+        ``max_iter`` out of range.
+
+    See Also
+    --------
+    hinf_norm : the tuple-returning form used throughout the package.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> cert = hinf_norm_certificate(ct.tf([1.0], [1.0, 0.2, 1.0]))
+    >>> round(cert.value, 6), cert.certified
+    (5.025189, True)
+    """
+    rtol_f = float(rtol) if isinstance(rtol, (int, float, np.floating, np.integer)) else math.nan
+    if not (1e-12 <= rtol_f <= 0.1):
+        raise ParameterError(f"rtol = {rtol!r}; allowed range: [1e-12, 0.1]")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ParameterError(f"max_iter = {max_iter!r}; allowed range: integer >= 1")
+    A, B, C, D = _as_statespace(sys)
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    sd = float(np.linalg.norm(D, 2)) if D.size else 0.0
+
+    def result(value, omega, lower, upper, certified, stable, abscissa, it, ev, w0, axis, msg):
+        return NormCertificate(float(value), float(omega), float(lower), float(upper), rtol_f,
+                               bool(certified), bool(stable), float(abscissa), int(it), int(ev),
+                               float(w0), float(axis), msg)
+
+    if m == 0 or p == 0:
+        return result(0.0, 0.0, 0.0, 0.0, True, True, -math.inf, 0, 0, 1.0, math.nan,
+                      "empty system (no inputs or no outputs)")
+    if n == 0:
+        return result(sd, 0.0, sd, sd, True, True, -math.inf, 0, 1, 1.0, math.nan,
+                      "static gain: ||D||_2")
+
+    # ---- step 2 (part 1): time scaling from the pole magnitudes of the balanced A
+    A0, B0, C0 = _balance_states(A, B, C)
+    poles = np.linalg.eigvals(A0)
+    mags = np.abs(poles)
+    nz = mags[mags > 1e3 * _EPS * max(1.0, float(mags.max()))]
+    w0 = float(np.sqrt(nz.min() * nz.max())) if nz.size else 1.0
+    As, Bs = A0 / w0, B0 / w0
+    # ---- step 1: stability
+    scale = float(np.linalg.norm(As, 1))
+    tol = STABILITY_RTOL * mags + STABILITY_ATOL_EPS * _EPS * scale * w0
+    abscissa = float(poles.real.max())
+    if np.any(poles.real >= -tol):
+        return result(math.inf, math.nan, math.inf, math.inf, True, False, abscissa, 0, 0, w0,
+                      math.nan, "unstable: a pole has Re p >= -(1e-12 |p| + 100 eps ||A||)")
+    # ---- step 2 (part 2): rebalance the time-scaled realization
+    As, Bs, Cs = _balance_states(As, Bs, C0)
+    f = _Evaluator(As, Bs, Cs, D)
+
+    # ---- step 3: initial lower bound
+    ps = poles / w0
+    cand0 = np.unique(np.concatenate([[0.0, math.inf], np.abs(ps), np.abs(ps.imag)]))
+    vals = f(cand0)
+    k = int(np.argmax(vals))
+    lower, w_peak = float(vals[k]), float(cand0[k])
+    if lower == 0.0:
+        # a nonzero rational matrix of McMillan degree n cannot vanish at n + 1 points
+        grid = np.logspace(-3, 3, n + 2)
+        vals = f(grid)
+        k = int(np.argmax(vals))
+        lower, w_peak = float(vals[k]), float(grid[k])
+        if lower == 0.0:
+            return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, 0, f.count, w0, math.nan,
+                          "G(s) = 0 identically (vanishes at n + 2 frequencies)")
+    w_peak, lower = _refine(f, w_peak, lower, cand0)
+
+    # ---- steps 4-5: level tests with verification
+    upper, axis, certified, it = math.inf, math.nan, False, 0
+    while it < max_iter:
+        it += 1
+        level = lower * (1.0 + rtol_f)
+        lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
+        axis = float(np.min(np.abs(lams.real) / np.maximum(np.abs(lams), 1.0)))
+        cand = _candidates(lams)
+        pts = np.concatenate([cand, _midpoints(cand)])
+        vals = f(pts)
+        k = int(np.argmax(vals))
+        if vals[k] < level:
+            upper, certified = level, True
+            break
+        w_new, s_new = float(pts[k]), float(vals[k])
+        w_new, s_new = _refine(f, w_new, s_new, cand)
+        if s_new > lower:
+            lower, w_peak = s_new, w_new
+
+    if w_peak == math.inf or (lower <= sd and sd > 0):
+        # supremum sigma_max(D) approached only as w -> inf
+        w_out = math.inf if lower <= sd else w_peak * w0
+    else:
+        w_out = w_peak * w0
+    msg = (f"certified: {lower:.10g} <= ||G||_inf <= {upper:.10g} after {it} level test(s)"
+           if certified else
+           f"NOT certified within rtol = {rtol_f:g} after {it} level tests; "
+           f"{lower:.10g} is an attained lower bound")
+    return result(lower, w_out, lower, upper, certified, True, abscissa, it, f.count, w0, axis,
+                  msg)
+
+
+def hinf_norm(sys, rtol: float = 1e-6) -> tuple[float, float]:
+    """H-infinity norm and peak frequency of a continuous-time system.
+
+    The package-wide certificate for gamma = ||F_l(G, K)||_inf (eqs 16-18):
+    a Hamiltonian level-set algorithm whose every candidate is verified by a
+    direct frequency-response evaluation (module docstring). The returned
+    value is attained at ``omega_peak`` and the true norm lies within
+    ``[gamma, (1 + rtol) gamma]``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous-time, real; MIMO and D != 0 allowed; n = 0 allowed.
+    rtol : float
+        Relative accuracy in [1e-12, 0.1].
+
+    Returns
+    -------
+    gamma : float
+        ||sys||_inf; ``inf`` if any pole has Re p >= -(1e-12 |p| + 100 eps
+        ||A||) (internal stability, hidden modes included).
+    omega_peak : float
+        Peak frequency in rad/s (``inf`` if the supremum sigma_max(D) is only
+        approached as w -> inf; ``0.0`` for a static gain; ``nan`` if
+        unstable).
+
+    Raises
+    ------
+    CertificateError
+        The level test could not confirm the value within ``rtol``
+        (the uncertified lower bound is in the message).
+    TypeError, ParameterError
+        Invalid input (see :func:`hinf_norm_certificate`).
+
+    See Also
+    --------
+    hinf_norm_certificate : bounds and diagnostics as a :class:`NormCertificate`.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> gamma, w = hinf_norm(ct.tf([1.0], [1.0, 0.2, 1.0]))
+    >>> round(gamma, 6), round(w, 6)
+    (5.025189, 0.989949)
+    """
+    cert = hinf_norm_certificate(sys, rtol)
+    if not cert.certified:
+        raise CertificateError(cert.message)
+    return cert.value, cert.omega_peak
