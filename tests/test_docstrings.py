@@ -21,8 +21,8 @@ def _public():
 
 def _documented_params(doc: str) -> set[str]:
     names = set()
-    for sec in re.finditer(r"\n\s*(?:Parameters|Attributes)\n\s*-{3,}\n(.*?)(?=\n\s*[A-Z][a-z ]+\n\s*-{3,}|\Z)",
-                           doc, re.S):
+    section = r"\n\s*(?:Parameters|Attributes)\n\s*-{3,}\n(.*?)(?=\n\s*[A-Z][a-z ]+\n\s*-{3,}|\Z)"
+    for sec in re.finditer(section, doc, re.S):
         for line in sec.group(1).splitlines():
             mm = re.match(r"^\s{0,8}([A-Za-z_][\w, *]*?)\s*:", line)
             if mm:

@@ -21,7 +21,8 @@ def test_fraction_and_validation(actuator):
     u = hc.ActuatorUncertainty.fraction(actuator, 0.5, 0.5)
     assert u.stiffness == pytest.approx(1759.0) and u.damping == pytest.approx(0.593)
     assert u.fractions_of(actuator) == pytest.approx((0.5, 0.5))
-    with pytest.raises(hc.ParameterError, match=r"stiffness fraction = 1.0; allowed range: \[0.0, 1.0\)"):
+    msg = r"stiffness fraction = 1.0; allowed range: \[0.0, 1.0\)"
+    with pytest.raises(hc.ParameterError, match=msg):
         hc.ActuatorUncertainty.fraction(actuator, 1.0, 0.5)
     with pytest.raises(hc.ParameterError, match="damping fraction = -0.1"):
         hc.ActuatorUncertainty.fraction(actuator, 0.5, -0.1)
