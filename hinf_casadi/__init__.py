@@ -37,15 +37,48 @@ from .plant import GeneralizedPlant, generalized_plant
 from .scaling import PlantScaling, scale_plant
 from .uncertainty import ActuatorUncertainty, nominal_tf, perturbed_tf, weight_tf
 
+# isort: split
 # --- certificate: H-infinity norm (norms.py) ---
+from .norms import NormCertificate, hinf_norm, hinf_norm_certificate
+
+# isort: split
 # --- synthesis (synthesis/) ---
+from .synthesis import (
+    AssumptionReport,
+    check_assumptions,
+    lmi_synthesis,
+    regularize,
+    riccati_synthesis,
+    synthesize,
+)
+
+# isort: split
 # --- analysis (analysis.py) ---
+from .analysis import PeakReduction, closed_loop, open_loop, peak_reduction
+from .reference import REFERENCE_PLANTS, ReferencePlant, reference_plant
+
+# isort: split
 # --- robustness (robustness.py) ---
+from .robustness import RobustnessReport, robustness
+
 # --- archive / plots (archive.py, plotting.py) ---
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "AssumptionReport",
+    "PeakReduction",
+    "REFERENCE_PLANTS",
+    "ReferencePlant",
+    "check_assumptions",
+    "closed_loop",
+    "lmi_synthesis",
+    "open_loop",
+    "peak_reduction",
+    "reference_plant",
+    "regularize",
+    "riccati_synthesis",
+    "synthesize",
     "ActuatorUncertainty",
     "ArchiveError",
     "AssumptionError",
@@ -53,6 +86,7 @@ __all__ = [
     "Design",
     "GeneralizedPlant",
     "HinfCasadiWarning",
+    "NormCertificate",
     "ParameterError",
     "PlantScaling",
     "ProofMassActuator",
@@ -63,6 +97,8 @@ __all__ = [
     "check_design_condition",
     "freqresp",
     "generalized_plant",
+    "hinf_norm",
+    "hinf_norm_certificate",
     "lower_lft",
     "nominal_tf",
     "perturbed_tf",
@@ -72,4 +108,6 @@ __all__ = [
     "valid_band",
     "vco_state_space",
     "weight_tf",
+    "RobustnessReport",
+    "robustness",
 ]

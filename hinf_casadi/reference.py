@@ -1,0 +1,158 @@
+"""Registry of reference generalized plants with their source and known optimal gamma.
+
+Every entry names where its gamma comes from: a closed-form published result
+(the textbook entries) or a measurement made with this package that two
+independent methods agree on (the paper's plants, which the paper does not
+report a gamma for). Tests recompute every value
+(``tests/test_reference.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from .exceptions import ParameterError
+from .models import ProofMassActuator, VirtualStructure
+from .plant import GeneralizedPlant, generalized_plant
+from .uncertainty import ActuatorUncertainty
+
+__all__ = ["ReferencePlant", "REFERENCE_PLANTS", "reference_plant", "ncf_plant"]
+
+
+@dataclass(frozen=True)
+class ReferencePlant:
+    """One registry entry.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    source : str
+        Citation or measurement protocol for ``gamma_opt``.
+    gamma_opt : float
+        Optimal full-order H-infinity level.
+    rtol : float
+        Relative accuracy with which ``gamma_opt`` is known.
+    regular : bool
+        Whether A1-A4 hold (Riccati path applicable).
+    build : callable
+        ``build() -> GeneralizedPlant``.
+    """
+
+    name: str
+    description: str
+    source: str
+    gamma_opt: float
+    rtol: float
+    regular: bool
+    build: Callable[[], GeneralizedPlant]
+
+    def plant(self) -> GeneralizedPlant:
+        """Build the plant."""
+        return self.build()
+
+
+def ncf_plant(a: float) -> GeneralizedPlant:
+    """Normalized-coprime-factor robust stabilization of P(s) = 1/(s - a).
+
+    Generalized plant of || [I; K] (I - P K)^-1 [I, P] ||_inf with u = K y
+    (positive feedback, the convention of McFarlane & Glover):
+    x' = a x + w2 + u, z = [x + w1; u], y = x + w1.
+    Its optimal level is gamma_opt = sqrt(1 + rho(X Z)) with X = Z =
+    a + sqrt(a^2 + 1) the stabilizing solutions of the control and filter
+    Riccati equations (Glover & McFarlane 1989); sqrt(2) for a = 0.
+    """
+    a = float(a)
+    if not math.isfinite(a):
+        raise ParameterError(f"a = {a!r}; allowed range: finite")
+    A = np.array([[a]])
+    B = np.array([[0.0, 1.0, 1.0]])
+    C = np.array([[1.0], [0.0], [1.0]])
+    D = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    sys = ct.ss(A, B, C, D, inputs=["w1", "w2", "u"], outputs=["z1", "z2", "y"],
+                states=["x"], name=f"ncf_a{a:g}")
+    return GeneralizedPlant(sys, 1, 1, name=f"ncf_a{a:g}")
+
+
+def _ncf_gamma(a: float) -> float:
+    x = a + math.sqrt(a * a + 1.0)
+    return math.sqrt(1.0 + x * x)
+
+
+def _paper2() -> GeneralizedPlant:
+    act = ProofMassActuator.paper()
+    return generalized_plant(act, VirtualStructure.paper(),
+                             ActuatorUncertainty.fraction(act, 0.5, 0.5))
+
+
+def _paper1() -> GeneralizedPlant:
+    return generalized_plant(ProofMassActuator.paper(), VirtualStructure.paper())
+
+
+def _other_pair() -> GeneralizedPlant:
+    act = ProofMassActuator(0.1, 2000.0, 0.8)
+    return generalized_plant(act, VirtualStructure(2e-5, 4.0e5, 0.0),
+                             ActuatorUncertainty.fraction(act, 0.3, 0.3))
+
+
+_MEASURED = ("measured with hinf_casadi: Riccati bisection bracket [{lo}, {hi}] (1e-4 rel.), "
+             "LMI (Clarabel) optimum {lmi}, certified controller {cert} (hinf_norm)")
+
+REFERENCE_PLANTS: dict[str, ReferencePlant] = {
+    p.name: p
+    for p in (
+        ReferencePlant(
+            "ncf_integrator",
+            "Normalized coprime factor robust stabilization of P = 1/s",
+            "Glover & McFarlane, IEEE TAC 34(8) 1989: gamma_opt = sqrt(1 + rho(XZ)); "
+            "X = Z = 1 for P = 1/s, so gamma_opt = sqrt(2) = 1.41421356 "
+            "(b_opt = 1/sqrt(2))",
+            math.sqrt(2.0), 1e-9, True, lambda: ncf_plant(0.0)),
+        ReferencePlant(
+            "ncf_unstable",
+            "Normalized coprime factor robust stabilization of P = 1/(s - 1)",
+            "Glover & McFarlane, IEEE TAC 34(8) 1989: gamma_opt = sqrt(1 + (1 + sqrt 2)^2) "
+            "= 2.61312593",
+            _ncf_gamma(1.0), 1e-9, True, lambda: ncf_plant(1.0)),
+        ReferencePlant(
+            "paper_controller2",
+            "Paper's Controller 2 plant: Table 1 actuator/virtual structure, +-50 % "
+            "uncertainty, Q = 0.32, R = 1.4e4 (eqs 15-18)",
+            _MEASURED.format(lo=13924.49, hi=13925.67, lmi=13925.30, cert=13926.53)
+            + "; the paper reports no gamma",
+            13925.3, 2e-4, True, _paper2),
+        ReferencePlant(
+            "paper_controller1",
+            "Paper's Controller 1 plant (no uncertainty channel); singular: w -> y' has a "
+            "double zero at s = 0 (A4 fails)",
+            "measured with hinf_casadi: LMI (Clarabel) optimum 13752.24, certified LMI "
+            "controller 13753.26, eps-regularized Riccati 13753.37 (eps = 1 and 0.1)",
+            13752.24, 2e-4, False, _paper1),
+        ReferencePlant(
+            "other_pair",
+            "Another actuator/virtual-structure pair: m0 = 0.1 kg, k0 = 2000 N/m, c0 = 0.8 "
+            "N s/m; mv = 2e-5 kg, kv = 4e5 N/m; +-30 % uncertainty",
+            _MEASURED.format(lo=13780.87, hi=13782.03, lmi=13781.27, cert=13782.52),
+            13781.3, 2e-4, True, _other_pair),
+    )
+}
+
+
+def reference_plant(name: str) -> GeneralizedPlant:
+    """Build a registered reference plant by name (see :data:`REFERENCE_PLANTS`).
+
+    Raises
+    ------
+    ParameterError
+        Unknown name (the message lists the registered ones).
+    """
+    try:
+        return REFERENCE_PLANTS[name].build()
+    except KeyError:
+        raise ParameterError(f"unknown reference plant {name!r}; allowed: "
+                             f"{sorted(REFERENCE_PLANTS)}") from None
