@@ -61,7 +61,25 @@ from .reference import REFERENCE_PLANTS, ReferencePlant, reference_plant
 # --- robustness (robustness.py) ---
 from .robustness import RobustnessReport, robustness
 
+# isort: split
 # --- archive / plots (archive.py, plotting.py) ---
+from .archive import (
+    DesignArchive,
+    PaperFRF,
+    load_archive,
+    load_design,
+    paper_frf,
+    register_dataclass,
+    save_design,
+)
+from .plotting import (
+    plot_controller_bode,
+    plot_fig6,
+    plot_paper_frf,
+    plot_robustness,
+    plot_transmissibility,
+    save_figure,
+)
 
 __version__ = "0.1.0"
 
@@ -110,4 +128,17 @@ __all__ = [
     "weight_tf",
     "RobustnessReport",
     "robustness",
+    "DesignArchive",
+    "PaperFRF",
+    "load_archive",
+    "load_design",
+    "paper_frf",
+    "register_dataclass",
+    "save_design",
+    "plot_controller_bode",
+    "plot_fig6",
+    "plot_paper_frf",
+    "plot_robustness",
+    "plot_transmissibility",
+    "save_figure",
 ]

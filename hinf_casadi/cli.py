@@ -180,6 +180,21 @@ def _report_ok(report) -> bool | None:
     return None
 
 
+def _report_json(report, arrays: bool = True) -> dict:
+    """A robustness report as JSON: its fields (grid arrays optional) plus its verdict."""
+    out = {}
+    for f in dataclasses.fields(report):
+        val = getattr(report, f.name)
+        if isinstance(val, np.ndarray) and not arrays:
+            continue
+        out[f.name] = _jsonable(val)
+    out["certified"] = _report_ok(report)
+    summary = getattr(report, "summary", None)
+    if callable(summary):
+        out["summary"] = str(summary())
+    return out
+
+
 def _report_text(report) -> str:
     summary = getattr(report, "summary", None)
     if callable(summary):
@@ -370,8 +385,14 @@ def _cmd_design(args, ctx):
 
     if unc is not None and cfg["check"]["enabled"]:
         _robustness_fn()  # fail before the synthesis if the check cannot run
-    design = synthesize(plant, order=order, method=syn["method"], seed=syn["seed"],
-                        **syn["options"])
+    try:
+        design = synthesize(plant, order=order, method=syn["method"], seed=syn["seed"],
+                            **syn["options"])
+    except ModuleNotFoundError as exc:
+        if not str(exc.name or "").startswith("hinf_casadi"):
+            raise
+        raise UsageError(f"order = {order!r} needs {exc.name}, which is not available in this "
+                         "installation") from None
     report, robust = None, None
     if unc is not None and cfg["check"]["enabled"] and design.success:
         report = _run_robustness(design, cfg["check"]["grid"], ctx)
@@ -379,7 +400,7 @@ def _cmd_design(args, ctx):
     save_design(target, design, robustness=report, overwrite=cfg["output"]["overwrite"])
     ok = design.success and robust is not False
     payload = {"file": str(target), "design": _design_summary(design),
-               "robustness": _jsonable(report) if report is not None else None,
+               "robustness": _report_json(report, arrays=False) if report is not None else None,
                "robust": robust, "config": _jsonable(cfg)}
     lines = [_design_text(design)]
     if report is not None:
@@ -421,7 +442,7 @@ def _cmd_check(args, ctx):
                     frf=arch.frf if arch.frf is not None else False, overwrite=True)
         files.append(str(args.file))
     payload = {"file": str(args.file), "design": _design_summary(arch.design),
-               "robust": robust, "robustness": _jsonable(report), "files": files}
+               "robust": robust, "robustness": _report_json(report), "files": files}
     verdict = {True: "robustly stable", False: "NOT robustly stable",
                None: "undetermined"}[robust]
     text = "\n".join([_design_text(arch.design), "  " + _one_line(_report_text(report)),
@@ -466,7 +487,8 @@ def _cmd_show(args, ctx):
                   "outputs": list(p.system.output_labels)},
         "settings": _jsonable(d.settings),
         "robust": _report_ok(arch.robustness) if arch.robustness is not None else None,
-        "robustness": _jsonable(arch.robustness) if arch.robustness is not None else None,
+        "robustness": (_report_json(arch.robustness, arrays=False)
+                       if arch.robustness is not None else None),
         "frf": None, "files": [],
     }
     lines = [f"{args.file}: schema {arch.schema_version}, written {arch.created_utc} by "

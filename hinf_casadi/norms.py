@@ -343,7 +343,7 @@ def _midpoints(w):
     """Midpoints of consecutive candidates: arithmetic next to 0, geometric elsewhere."""
     w = np.concatenate([[0.0], w[w > 0]])
     lo, hi = w[:-1], w[1:]
-    return np.where(lo > 0, lo, 0.0)
+    return np.where(lo > 0, np.sqrt(lo * hi), 0.5 * hi)
 
 
 def _refine(f, w_best, s_best, grid):

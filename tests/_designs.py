@@ -8,7 +8,7 @@ import hinf_casadi as hc
 from hinf_casadi.synthesis import synthesize
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def paper_design(uncertainty: bool = True) -> hc.Design:
     """Full-order design for the paper's Controller 2 (or 1) plant, paper defaults.
 

@@ -151,13 +151,18 @@ def test_design_toml_and_flags(tmp_path):
     assert_one_line_error(proc, 2, "exists", "--overwrite")
 
 
-def test_design_text_output(tmp_path):
-    proc = run("design", "--out", tmp_path, "--no-check")
+@needs_robustness
+def test_design_with_robustness_check(tmp_path):
+    """Paper defaults: Controller 2 at full order, certified over the +-50 % box."""
+    proc = run("design", "--out", tmp_path, "--grid", "5", "5")
     assert proc.returncode == 0, proc.stderr
     assert "controller2 plant (8 states)" in proc.stdout
+    assert "certified" in proc.stdout and "NOT certified" not in proc.stdout
     assert f"saved {tmp_path / 'controller2_full.h5'}" in proc.stdout
     arch = load_archive(tmp_path / "controller2_full.h5")
     assert arch.design.success and arch.frf is not None
+    assert arch.robustness is not None and arch.robustness.certified
+    assert arch.robustness.stable.shape == (5, 5)
 
 
 def _fake_design(stable: bool):
@@ -282,10 +287,18 @@ def test_show_truncated_design(design_file, tmp_path):
 
 @needs_robustness
 def test_check_robust_design(design_file, tmp_path):
-    proc = run("check", design_file, "--json", "--grid", "9", "9", "--out", tmp_path)
+    target = tmp_path / "c2.h5"
+    target.write_bytes(design_file.read_bytes())
+    proc = run("check", target, "--json", "--grid", "9", "7", "--out", tmp_path, "--save")
     obj = strict_json(proc.stdout)
     assert proc.returncode == (0 if obj["robust"] else 1), proc.stderr
-    assert obj["robust"] is True
+    assert obj["robust"] is True and obj["robustness"]["certified"] is True
+    assert obj["robustness"]["margin"] >= 1.0
+    assert np.array(obj["robustness"]["stable"]).shape == (9, 7)
+    arch = load_archive(target)  # --save stored the report, kept the FRFs
+    assert arch.robustness.margin == obj["robustness"]["margin"]
+    assert arch.frf is not None
+    assert {Path(f).suffix for f in obj["files"]} >= {".png", ".pdf", ".h5"}
 
 
 @needs_robustness
