@@ -59,7 +59,20 @@ def closed_loop(structure, actuator: ProofMassActuator, controller) -> ct.StateS
 
 
 def open_loop(structure, actuator: ProofMassActuator) -> ct.StateSpace:
-    """f -> a_1 without control (K = 0; the passive actuator stays mounted)."""
+    """f -> a_1 without control (K = 0; the passive actuator stays mounted).
+
+    Parameters
+    ----------
+    structure : SDOFStructure or control.StateSpace
+        The controlled object (force -> acceleration at the actuator point).
+    actuator : ProofMassActuator
+        The actual actuator.
+
+    Returns
+    -------
+    control.StateSpace
+        Disturbance force f (N) to structure acceleration a_1 (m/s^2).
+    """
     G = actual_system(structure, actuator)
     return G[0, 0]
 

@@ -223,14 +223,16 @@ def _run_robustness(design, grid, ctx, structure=None):
 
 def _paper_config() -> dict:
     from .models import ProofMassActuator, VirtualStructure
+    from .plant import generalized_plant
 
     act, vs = ProofMassActuator.paper(), VirtualStructure.paper()
+    sig = inspect.signature(generalized_plant).parameters  # the paper's Q, R (Section 3.2)
     return {
         "actuator": {"mass": act.mass, "stiffness": act.stiffness, "damping": act.damping},
         "virtual_structure": {"mass": vs.mass, "stiffness": vs.stiffness,
                               "damping": vs.damping},
         "uncertainty": {"enabled": True, "stiffness": 0.5, "damping": 0.5},
-        "weights": {"Q": 0.32, "R": 1.4e4},
+        "weights": {"Q": sig["Q"].default, "R": sig["R"].default},
         "synthesis": {"order": "full", "method": "auto", "seed": 0, "options": {}},
         "check": {"enabled": True, "grid": [41, 41]},
         "output": {"out": "out", "name": "", "overwrite": False},
@@ -357,6 +359,10 @@ def _resolve_design_config(args) -> dict:
     for key in ("out", "name"):
         if not isinstance(cfg["output"][key], str):
             raise UsageError(f"output.{key} must be a string, got {cfg['output'][key]!r}")
+    name = cfg["output"]["name"]
+    if os.sep in name or (os.altsep and os.altsep in name) or name in (".", ".."):
+        raise UsageError(f"output.name = {name!r} must be a plain file name (use --out for "
+                         "the directory)")
     return cfg
 
 
@@ -620,7 +626,10 @@ def _table2_text(rows) -> str:
     head = ("Table 2 (1st peak, SDOF object of Section 4.1): reduction and efficiency\n"
             f"  {'ErK':>5} {'ErC':>5} | {'Controller 1':>18} {'(paper)':>9} | "
             f"{'Controller 2':>18} {'(paper)':>9}")
-    body = [f"  {100 * r['erk']:+4.0f}% {100 * r['erc']:+4.0f}% | {cell(r['controller1']):>18} "
+    def pct(x):
+        return f"{100 * x:+.0f}%" if x else "0%"
+
+    body = [f"  {pct(r['erk']):>5} {pct(r['erc']):>5} | {cell(r['controller1']):>18} "
             f"{paper(r['paper_controller1_db']):>9} | {cell(r['controller2']):>18} "
             f"{paper(r['paper_controller2_db']):>9}" for r in rows]
     return "\n".join([head, *body])

@@ -403,9 +403,11 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
     Returns
     -------
     NormCertificate
-        ``value``, ``omega_peak`` (rad/s), bounds and diagnostics. If the level
-        test did not confirm the bound within ``max_iter`` tests,
-        ``certified`` is False (``value`` is still an attained lower bound).
+        ``value``, ``omega_peak`` (rad/s), bounds and diagnostics.
+        ``certified`` is False if the level test did not confirm the bound
+        within ``max_iter`` tests, or if the frequency response of this
+        realization cannot be evaluated accurately enough (module docstring,
+        step 6); ``value`` is then the best estimate and ``message`` says why.
 
     Raises
     ------
@@ -564,8 +566,11 @@ def hinf_norm(sys, rtol: float = 1e-6) -> tuple[float, float]:
     Raises
     ------
     CertificateError
-        The level test could not confirm the value within ``rtol``
-        (the uncertified lower bound is in the message).
+        The value could not be certified within ``rtol``: the level test did
+        not converge, or the realization is too ill-conditioned for an
+        accurate frequency response (the message gives the best estimate and
+        the estimated errors; :func:`hinf_norm_certificate` returns them
+        without raising).
     TypeError, ParameterError
         Invalid input (see :func:`hinf_norm_certificate`).
 

@@ -146,6 +146,11 @@ REFERENCE_PLANTS: dict[str, ReferencePlant] = {
 def reference_plant(name: str) -> GeneralizedPlant:
     """Build a registered reference plant by name (see :data:`REFERENCE_PLANTS`).
 
+    Parameters
+    ----------
+    name : str
+        Registry key, e.g. ``"paper_controller2"``.
+
     Raises
     ------
     ParameterError

@@ -459,9 +459,9 @@ def robustness(
         Refine the worst-case reduction from the grid with a bounded local
         search (actual structure only).
     progress : bool or None
-        Show a tqdm progress bar: ``None`` (default) for large grids only,
-        ``True`` always, ``False`` never. It is suppressed when stderr is not a
-        TTY.
+        Show a tqdm progress bar: ``None`` (default) for large grids (more
+        than 20000 points) and for the slow per-point fallback only, ``True``
+        always, ``False`` never. It is suppressed when stderr is not a TTY.
 
     Returns
     -------
@@ -557,7 +557,8 @@ def robustness(
     zeta = np.empty(P)
     perf = {k: np.full(P, np.nan) for k in _PERF_KEYS} if ol is not None else None
     band_rad = None if band_hz is None else (2 * math.pi * band_hz[0], 2 * math.pi * band_hz[1])
-    show = progress if progress is not None else P > _PROGRESS_MIN_POINTS
+    # the per-point fallback (unverified rank-one model) is slow: always offer a bar there
+    show = progress if progress is not None else (P > _PROGRESS_MIN_POINTS or not exact)
     with _progress(P, bool(show), "robustness grid") as bar:
         if exact:
             for i in range(0, P, _CHUNK):
@@ -585,7 +586,9 @@ def robustness(
     if not exact:
         norms = np.maximum(np.abs(fk), np.abs(fc))
         unstable = ~stable
-        if np.any(unstable):
+        if not loop.nominal_stable:
+            margin, point = 0.0, (0.0, 0.0)
+        elif np.any(unstable):
             j = int(np.argmin(np.where(unstable, norms, np.inf)))
             margin, point = float(norms[j]), (float(fk[j]), float(fc[j]))
         else:

@@ -39,6 +39,13 @@ def run(*args, cwd=None, timeout=300):
                           cwd=cwd, env=env, timeout=timeout, check=False)
 
 
+def main_inproc(capsys, *args):
+    """Run ``cli.main`` in this process (fast); return a CompletedProcess-like object."""
+    code = cli.main([str(a) for a in args])
+    cap = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, cap.out, cap.err)
+
+
 def strict_json(text: str) -> dict:
     """Parse JSON rejecting NaN/Infinity tokens (strict JSON)."""
     def bad(tok):
@@ -90,18 +97,21 @@ def test_bad_parameter_value_names_it(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_bad_flag_type(tmp_path):
-    assert_one_line_error(run("design", "--Q", "heavy", "--out", tmp_path), 2, "--Q", "heavy")
+def test_bad_flag_type(tmp_path, capsys):
+    assert_one_line_error(main_inproc(capsys, "design", "--Q", "heavy", "--out", tmp_path), 2,
+                          "--Q", "heavy")
 
 
-def test_bad_toml(tmp_path):
+def test_bad_toml(tmp_path, capsys):
     cfg = tmp_path / "bad.toml"
     cfg.write_text("[weights\nQ = 1\n")
     assert_one_line_error(run("design", "--config", cfg, "--out", tmp_path), 2,
                           "not valid TOML")
     cfg.write_text("[actuator]\nmas = 0.2\n")
-    assert_one_line_error(run("design", "--config", cfg, "--out", tmp_path), 2,
+    assert_one_line_error(main_inproc(capsys, "design", "--config", cfg, "--out", tmp_path), 2,
                           "unknown key actuator.mas", "mass")
+    assert_one_line_error(main_inproc(capsys, "design", "--config", tmp_path / "no.toml"), 2,
+                          "does not exist")
 
 
 def test_json_error_object(tmp_path):
@@ -163,6 +173,19 @@ def test_design_with_robustness_check(tmp_path):
     assert arch.design.success and arch.frf is not None
     assert arch.robustness is not None and arch.robustness.certified
     assert arch.robustness.stable.shape == (5, 5)
+
+
+def test_design_fixed_order(tmp_path):
+    """--order k goes to the fixed-order path (or says clearly that it is missing)."""
+    proc = run("design", "--order", "2", "--out", tmp_path, "--no-check", "--json")
+    if importlib.util.find_spec("hinf_casadi.synthesis.fixed_order") is None:
+        assert_one_line_error(proc, 2, "hinf_casadi.synthesis.fixed_order", "not available")
+        return
+    obj = strict_json(proc.stdout)
+    assert proc.returncode == (0 if obj["design"]["success"] else 1), proc.stderr
+    d = load_design(obj["file"])
+    assert d.order == 2 and d.controller.nstates == 2
+    assert Path(obj["file"]).name == "controller2_order2.h5"
 
 
 def _fake_design(stable: bool):
@@ -270,16 +293,18 @@ def test_show_text(design_file):
     (b"", "truncated"),
     (b"not a design\n" * 10, "not an HDF5 file"),
 ])
-def test_show_bad_files(tmp_path, content, fragment):
+def test_show_bad_files(tmp_path, content, fragment, capsys):
     p = tmp_path / "bad.h5"
     p.write_bytes(content)
-    assert_one_line_error(run("show", p), 2, fragment)
+    assert_one_line_error(main_inproc(capsys, "show", p), 2, fragment)
 
 
 def test_show_truncated_design(design_file, tmp_path):
     p = tmp_path / "half.h5"
     p.write_bytes(design_file.read_bytes()[: design_file.stat().st_size // 2])
-    assert_one_line_error(run("show", p, "--json"), 2, "truncated")
+    proc = run("show", p, "--json")
+    assert_one_line_error(proc, 2, "truncated")
+    assert strict_json(proc.stdout)["error_type"] == "ArchiveError"
 
 
 # ----------------------------------------------------------------------------- check
@@ -313,14 +338,14 @@ def test_check_unstable_design_exits_1(tmp_path):
     assert "NOT robustly stable" in proc.stdout
 
 
-def test_check_needs_uncertainty(tmp_path):
+def test_check_needs_uncertainty(tmp_path, capsys):
     d = paper_design()
     import hinf_casadi as hc
 
     plant1 = hc.generalized_plant(d.plant.actuator, d.plant.vs, None)
     p = tmp_path / "c1.h5"
     save_design(p, dataclasses.replace(d, plant=plant1), frf=False)
-    proc = run("check", p)
+    proc = main_inproc(capsys, "check", p)
     if HAVE_ROBUSTNESS:
         assert_one_line_error(proc, 2, "no actuator uncertainty")
     else:

@@ -24,6 +24,7 @@ import slycot
 from scipy.linalg import block_diag
 
 import hinf_casadi as hc
+from hinf_casadi.lft import balance_states
 from hinf_casadi.norms import hinf_norm_certificate
 
 RTOL = 1e-6
@@ -36,7 +37,7 @@ def _sigma(sys, w):
     return np.linalg.svd(hc.freqresp(sys, w), compute_uv=False)[:, 0]
 
 
-def _golden_max(fun, a, b, iters=90):
+def _golden_max(fun, a, b, iters=64):
     """Maximize a unimodal fun on [a, b] by golden-section search (test's own)."""
     g = (math.sqrt(5.0) - 1.0) / 2.0
     c, d = b - g * (b - a), a + g * (b - a)
@@ -53,21 +54,30 @@ def _golden_max(fun, a, b, iters=90):
     return max(fc, fd)
 
 
-def sweep_norm(sys, points=1500):
-    """Dense log sweep over the pole range +-3 decades, refined at the top local maxima."""
-    A = np.asarray(sys.A, dtype=float)
+def sweep_norm(sys, points=1200):
+    """Dense log sweep over the pole range +-3 decades, refined at the top local maxima.
+
+    The grid uses ``hinf_casadi.freqresp``; the refinement evaluates a copy
+    balanced once by ``hinf_casadi.lft.balance_states`` (not the code under test).
+    """
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     p = np.linalg.eigvals(A)
     mags = np.abs(p[np.abs(p) > 0])
     w = np.logspace(np.log10(mags.min()) - 3, np.log10(mags.max()) + 3, points)
     w = np.unique(np.concatenate([[0.0], w, np.abs(p), np.abs(p.imag)]))
     s = _sigma(sys, w)
-    best = max(float(s.max()), float(np.linalg.norm(np.asarray(sys.D, dtype=float), 2)))
+    best = max(float(s.max()), float(np.linalg.norm(D, 2)))
+    Ab, Bb, Cb, _ = balance_states(A, B, C)
+    eye = np.eye(A.shape[0])
+
+    def sig(t):
+        G = Cb @ np.linalg.solve(1j * math.exp(t) * eye - Ab, Bb) + D
+        return float(np.linalg.svd(G, compute_uv=False)[0])
+
     inner = np.flatnonzero((s[1:-1] >= s[:-2]) & (s[1:-1] >= s[2:])) + 1
     for i in inner[np.argsort(s[inner])[::-1][:6]]:
         lo, hi = max(w[i - 1], 1e-300), w[i + 1]
-        val = _golden_max(lambda t: float(_sigma(sys, [math.exp(t)])[0]), math.log(lo),
-                          math.log(hi))
-        best = max(best, val)
+        best = max(best, _golden_max(sig, math.log(lo), math.log(hi)))
     return best
 
 

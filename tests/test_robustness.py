@@ -128,9 +128,9 @@ def _random_controller(rng):
     zeros = -(10.0 ** rng.uniform(1.0, 4.0, max(order - 1, 0)))
     tf = ct.tf(np.poly(zeros) if zeros.size else [1.0], np.poly(poles) if poles.size else [1.0])
     K = ct.ss(tf) if order else ct.ss([], [], [], [[1.0]])
-    # scale the gain so that |K(j w)| ~ 10^U(-7, -4.6) near 100 Hz (loop gain ~ 1e5 |K|)
+    # scale the gain so that |K(j w)| ~ 10^U(-6, -4) near 100 Hz (loop gain ~ 1e5 |K|)
     g0 = abs(np.asarray(ct.frequency_response(K, [2 * np.pi * 100]).complex).ravel()[0])
-    g = rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-7.0, -4.6) / g0
+    g = rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-6.0, -4.0) / g0
     return ct.ss(K.A, K.B, g * np.asarray(K.C), g * np.asarray(K.D))
 
 
@@ -250,6 +250,24 @@ def test_margin_matches_brute_force(case, with_structure):
     assert rep.crossing_residual < 1e-6
 
 
+@pytest.mark.parametrize("seed", [11, 12])
+@pytest.mark.parametrize("with_structure", [False, True])
+def test_margin_matches_brute_force_near_critical(seed, with_structure, k2, actuator, vs,
+                                                  uncertainty):
+    """Randomly re-scaled H-infinity controllers (near-critical loops, crossings at w > 0)."""
+    rng = np.random.default_rng(seed)
+    g = 10.0 ** rng.uniform(-0.4, 0.4)
+    K = ct.ss(k2.A, k2.B, g * np.asarray(k2.C), g * np.asarray(k2.D))
+    st = _random_structure(rng) if with_structure else None
+    loop = _loop(K, actuator, uncertainty, vs=vs, structure=st)
+    rep = hc.robustness(K, actuator, uncertainty, st, grid=3, vs=vs)
+    if not loop.nominal_stable:
+        assert rep.margin == 0.0
+        return
+    brute = _brute_margin(loop, min(2.5 * rep.margin, 1.999))
+    assert rep.margin == pytest.approx(brute, rel=1e-4)
+
+
 @pytest.mark.parametrize("which", ["stiffness", "damping"])
 def test_margin_one_parameter_box(which, k2, actuator, vs):
     """With c_e = 0 (or k_e = 0) only one parameter varies: alpha* equals the 1-D brute force."""
@@ -332,7 +350,7 @@ def test_grid_contains_corners_and_matches_direct_eigenvalues(grid, box, k2, act
             assert rep.max_real_part[i, j] == pytest.approx(lam.real.max(),
                                                             abs=1e-9 * np.abs(lam).max())
             zeta = np.min(-lam.real / np.abs(lam))
-            assert rep.min_damping[i, j] == pytest.approx(zeta, abs=1e-7)  # eig accuracy ~ eps ||A||
+            assert rep.min_damping[i, j] == pytest.approx(zeta, abs=1e-7)  # eig: ~eps ||A||
             assert rep.stable[i, j] == (lam.real.max() < 0)
     assert rep.erk_percent[-1] == pytest.approx(50.0 * box)
     assert rep.erc_percent[0] == pytest.approx(-50.0 * box)
