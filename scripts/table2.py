@@ -42,7 +42,10 @@ def _row(name, d, st, act):
     for erk, erc in ERRORS:
         r = hc.peak_reduction(st, act.with_errors(erk, erc), d.controller, band=BAND)
         cells.append(r)
-    return name, d, cells
+    # certificate over the whole +-50 % box on the actual SDOF object (issue 5)
+    unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
+    cert = hc.robustness(d.controller, act, unc, structure=st, grid=(11, 11), refine=False)
+    return name, d, cells, cert
 
 
 def _fmt(r):
@@ -79,16 +82,22 @@ def main(argv=None) -> None:
     print("Table 2 (reduction at the 1st peak; paper: C1 -31.3 dB / unstable, "
           "C2 -31.6 dB / -31.3 dB)")
     hdr = "".join(f"  ErK={erk * 100:+.0f}% ErC={erc * 100:+.0f}%   " for erk, erc in ERRORS)
-    print(f"{'design':34s} {'gamma (cert.)':>14s} {'method':>7s}  {hdr}")
-    print(f"{'':34s} {'':>14s} {'':>7s}  " + "       dB         %   " * len(ERRORS))
-    for name, d, cells in rows:
+    print(f"{'design':34s} {'gamma (cert.)':>14s} {'method':>7s}  {hdr}"
+          f"{'alpha*':>8s} {'f_crit':>8s}  +-50% box")
+    print(f"{'':34s} {'':>14s} {'':>7s}  " + "       dB         %   " * len(ERRORS)
+          + f"{'':>8s} {'[Hz]':>8s}")
+    for name, d, cells, cert in rows:
         gcl1 = hc.hinf_norm(g1.closed_loop(d.controller))[0] if d.plant is not g2 else d.gamma
+        verdict = "certified" if cert.certified else "NOT certified"
         print(f"{name:34s} {gcl1 if 'Controller 1' in name else d.gamma:14.2f} "
-              f"{d.method:>7s}  " + "  ".join(_fmt(r) for r in cells))
+              f"{d.method:>7s}  " + "  ".join(_fmt(r) for r in cells)
+              + f"  {cert.margin:7.3f} {cert.critical_frequency:8.2f}  {verdict}")
+    print("alpha*: exact robust stability margin on the SDOF object (alpha* >= 1 certifies the "
+          "whole +-50 % box); f_crit: where the first actuator in the scaled box goes unstable")
     print()
     print("Controller 1 gamma on the singular plant as eps -> 0 (LMI optimum "
           f"{c1.settings['gamma_lmi']:.2f}, certified LMI controller {c1.gamma:.2f})")
-    for name, d, _ in rows[3:]:
+    for name, d, _, _ in rows[3:]:
         g_sing = hc.hinf_norm(g1.closed_loop(d.controller))[0]
         print(f"  {name:30s} gamma(eps plant) = {d.gamma:.3f}   gamma(singular plant) = "
               f"{g_sing:.3f}")
