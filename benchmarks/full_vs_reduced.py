@@ -148,7 +148,7 @@ def controller_from_json(entry: dict) -> ct.StateSpace:
 def machine_info() -> dict:
     info = {"platform": platform.platform(), "machine": platform.machine(),
             "processor": platform.processor(), "cpu_count": os.cpu_count(),
-            "python": platform.python_version(), "hostname_hash": None}
+            "python": platform.python_version()}
     try:
         info["load_average"] = list(os.getloadavg())
     except OSError:
@@ -161,7 +161,6 @@ def machine_info() -> dict:
                     break
     except OSError:
         pass
-    info.pop("hostname_hash")
     return info
 
 
@@ -302,7 +301,6 @@ def run_full_order(plant, ev: Evaluator, repeats: int):
     entries, designs = {}, {}
     d, t = _timed(lambda: hc.synthesize(plant), repeats)
     designs["auto"] = d
-    label = f"full-{d.method}"
     runs = [("auto", d, t)]
     if d.method != "lmi":
         try:
@@ -322,7 +320,7 @@ def run_full_order(plant, ev: Evaluator, repeats: int):
     return entries, designs
 
 
-def _sources(plant, designs, repeats):
+def _sources(plant, designs, timings):
     """Full-order controllers to truncate: (label, Design, timing of producing it)."""
     base = designs["auto"]
     out = []
@@ -337,7 +335,8 @@ def _sources(plant, designs, repeats):
                         "backoff": delta, "level": hi * (1 + delta), "timing": None})
         if "lmi" in designs:
             out.append({"label": "lmi", "design": designs["lmi"], "kind": "lmi",
-                        "backoff": None, "level": designs["lmi"].gamma_bound, "timing": None})
+                        "backoff": None, "level": designs["lmi"].gamma_bound,
+                        "timing": timings.get("lmi")})
     else:
         for delta in BT_LMI_BACKOFFS:
             try:
@@ -352,12 +351,13 @@ def _sources(plant, designs, repeats):
 def _source_timing(plant, src, repeats):
     """Time the call a user makes to obtain this full-order controller (cached)."""
     if src["timing"] is None:
-        if src["kind"] == "riccati":
-            fn = (lambda: hc.riccati_synthesis(plant, backoff=(src["backoff"],)))
-        elif src["backoff"] is None:
-            fn = (lambda: hc.lmi_synthesis(plant))
-        else:
-            fn = (lambda: hc.lmi_synthesis(plant, backoff=(src["backoff"],)))
+        def fn():
+            if src["kind"] == "riccati":
+                return hc.riccati_synthesis(plant, backoff=(src["backoff"],))
+            if src["backoff"] is None:
+                return hc.lmi_synthesis(plant)
+            return hc.lmi_synthesis(plant, backoff=(src["backoff"],))
+
         _, src["timing"] = _timed(fn, repeats)
     return src["timing"]
 
@@ -403,7 +403,7 @@ def run_truncations(plant, ev, sources, orders, repeats, scaling):
             src, K = c["_src"], c["_K"]
             ts = _source_timing(plant, src, repeats)
 
-            def chain(src=src):
+            def chain(src=src, k=k):
                 Kr = balanced_truncation(src["design"].controller, k, scaling=scaling)
                 return ev.certify(Kr)
 
@@ -536,8 +536,8 @@ def _f(x, fmt="{:.4g}", none="n/a"):
 
 
 def _listed(result):
-    out = [e for k in ("auto", "lmi") if isinstance(e := result["full_order"].get(k), dict)
-           for _ in [0]]
+    out = [result["full_order"][k] for k in ("auto", "lmi")
+           if isinstance(result["full_order"].get(k), dict)]
     for row in result["rows"]:
         out += row["balanced_truncation"]["entries"] + row["fixed_order"]["entries"]
     return out
@@ -647,9 +647,9 @@ def plot(result, path: Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
     ax_g, ax_r, ax_t = axes
-    series = {"bt-gamma": ("balanced truncation (lowest gamma)", "o-", "C0"),
-              "bt-reduction": ("balanced truncation (best reduction)", "s--", "C1"),
-              "fixed-order": ("direct fixed order (CasADi/IPOPT)", "^-", "C2")}
+    series = {"bt-gamma": ("balanced truncation (lowest gamma)", "o", "C0"),
+              "bt-reduction": ("balanced truncation (best reduction)", "s", "C1"),
+              "fixed-order": ("direct fixed order (CasADi/IPOPT)", "^", "C2")}
     floor = 1e-7
     for tag, (lab, sty, col) in series.items():
         pts = [(e["order"], e) for r in result["rows"]
@@ -659,13 +659,13 @@ def plot(result, path: Path) -> None:
             continue
         ks = [k for k, _ in pts]
         ax_g.semilogy(ks, [max(e["gamma_ratio"] - 1.0, floor) if e["gamma_ratio"] else np.nan
-                           for _, e in pts], sty, color=col, label=lab)
+                           for _, e in pts], sty + "-", color=col, label=lab)
         nom = [e["nominal_reduction_db"] if e["nominal_reduction_db"] is not None else np.nan
                for _, e in pts]
         wst = [e["worst_reduction_db"] if e.get("worst_reduction_db") is not None else np.nan
                for _, e in pts]
-        ax_r.plot(ks, nom, sty, color=col, label=f"{lab}, nominal")
-        ax_r.plot(ks, wst, sty.replace("-", ":").replace("::", ":"), color=col, alpha=0.6,
+        ax_r.plot(ks, nom, sty + "-", color=col, label=f"{lab}, nominal")
+        ax_r.plot(ks, wst, sty + ":", color=col, alpha=0.6, mfc="none",
                   label=f"{lab}, worst case")
     full = result["full_order"].get("auto")
     if isinstance(full, dict):
@@ -765,7 +765,8 @@ def run(args) -> dict:
         1 if args.quick else args.repeats)
     ev = Evaluator(plant, grid=(args.grid, args.grid))
     full, designs = run_full_order(plant, ev, args.repeats)
-    sources = _sources(plant, designs, args.repeats)
+    sources = _sources(plant, designs, {k: e["time"] for k, e in full.items()
+                                        if isinstance(e, dict)})
     _, scaling = scale_plant(plant)
     bt_rows, search = run_truncations(plant, ev, sources, orders, args.repeats, scaling)
     fo_rows, fo_opts = run_fixed_order(plant, ev, orders, args.seed, args.repeats, restarts)

@@ -66,6 +66,16 @@ class Design:
     plant: GeneralizedPlant
     settings: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        # name the controller's signals after the plant's measurements and controls
+        K, sys = self.controller, self.plant.system
+        ins = list(sys.output_labels[sys.noutputs - self.plant.nmeas:])
+        outs = list(sys.input_labels[sys.ninputs - self.plant.ncon:])
+        if list(K.input_labels) != ins or list(K.output_labels) != outs:
+            K = ct.ss(K.A, K.B, K.C, K.D, inputs=ins, outputs=outs,
+                      states=[f"xk{i}" for i in range(K.nstates)], name="controller")
+            object.__setattr__(self, "controller", K)
+
     @property
     def success(self) -> bool:
         """True when the closed loop is stable and gamma is finite."""

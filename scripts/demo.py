@@ -1,24 +1,83 @@
-"""Main job on the paper's defaults (grows with the toolkit)."""
+"""Main job on the paper's defaults: design, certify, save, plot.
+
+Designs Controller 2 (+-50 % actuator uncertainty, Q = 0.32, R = 1.4e4) at full
+order (Riccati) and as direct fixed-order CasADi/IPOPT designs of order 4 and 2,
+certifies each over the whole +-50 % actuator box on the paper's SDOF object,
+prints a summary table and writes ``out/*.h5`` plus the paper's plots
+(Fig. 3, Fig. 6, controller Bode, robustness heat-maps) as PNG and PDF.
+
+Usage: ``scripts/demo.sh [--out DIR] [--orders 4 2]``
+"""
 
 from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
 
 import hinf_casadi as hc
 
 
-def main() -> None:
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output directory (default: out/)")
+    ap.add_argument("--orders", type=int, nargs="*", default=[4, 2],
+                    help="fixed orders to design besides the full order (default: 4 2)")
+    ap.add_argument("--seed", type=int, default=0, help="seed for the fixed-order restarts")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+
     act = hc.ProofMassActuator.paper()
     vs = hc.VirtualStructure.paper()
+    sdof = hc.SDOFStructure.paper()
     unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
     f_lo, f_hi = hc.valid_band(act, vs)
-    print(f"actuator: m0={act.mass} kg, k0={act.stiffness} N/m, c0={act.damping} N s/m "
-          f"({act.natural_frequency_hz:.2f} Hz)")
-    print(f"virtual structure: mv={vs.mass} kg, kv={vs.stiffness} N/m")
-    print(f"valid band of eq (9): {f_lo:.2f} Hz - {f_hi / 1e3:.2f} kHz")
-    for name, unc_ in (("Controller 1", None), ("Controller 2", unc)):
-        g = hc.generalized_plant(act, vs, unc_)
-        print(f"{name} plant: {g.nstates} states, inputs {list(g.system.input_labels)}, "
-              f"outputs {list(g.system.output_labels)}")
+    print(f"actuator: m0 = {act.mass} kg, k0 = {act.stiffness} N/m, c0 = {act.damping} N s/m")
+    print(f"virtual structure: mv = {vs.mass} kg, kv = {vs.stiffness} N/m; "
+          f"eq (9) holds for {f_lo:.2f} Hz - {f_hi / 1e3:.2f} kHz")
+    plant = hc.generalized_plant(act, vs, unc)
+    print(f"Controller 2 plant: {plant.nstates} states, inputs {plant.system.input_labels}, "
+          f"outputs {plant.system.output_labels}\n")
+
+    designs = {"full": hc.synthesize(plant)}
+    for k in args.orders:
+        designs[f"order{k}"] = hc.synthesize(plant, order=k, seed=args.seed)
+    gstar = designs["full"].gamma
+
+    rows, failed = [], False
+    for tag, d in designs.items():
+        rep = hc.robustness(d.controller, act, unc, structure=sdof, grid=(41, 41))
+        path = hc.save_design(out / f"controller2_{tag}.h5", d, robustness=rep, overwrite=True)
+        fmax = np.max(np.abs(d.closed_loop_poles)) if d.order == 0 else np.max(
+            np.abs(np.linalg.eigvals(np.asarray(d.controller.A)))) / (2 * np.pi)
+        rows.append((tag, d, rep, fmax, path))
+        failed |= not (d.success and rep.certified)
+        hc.save_figure(hc.plot_robustness(rep), out / f"robustness_{tag}")
+
+    print(f"{'design':8s} {'method':8s} {'order':>5s} {'gamma':>10s} {'g/g*':>8s} "
+          f"{'alpha*':>7s} {'f_crit Hz':>9s} {'nominal dB':>10s} {'worst dB':>9s} "
+          f"{'max |pole| Hz':>13s} {'time s':>7s}")
+    for tag, d, rep, fmax, _ in rows:
+        print(f"{tag:8s} {d.method:8s} {d.order:5d} {d.gamma:10.1f} {d.gamma / gstar:8.5f} "
+              f"{rep.margin:7.3f} {rep.critical_frequency:9.2f} {rep.nominal_reduction_db:10.1f} "
+              f"{rep.worst_reduction_db:9.1f} {fmax:13.4g} {d.wall_time:7.3f}")
+    print("\nalpha* >= 1: stable for every actuator with |ErK|, |ErC| <= 50 % (exact certificate);"
+          "\ndB: reduction at the SDOF object's 146 Hz peak, nominal and worst case over the box."
+          "\nA lower gamma is not a better vibration controller here: gamma is set near 21 Hz and"
+          "\n42 kHz, outside the 50-1000 Hz band -- compare the dB columns.")
+
+    hc.save_figure(hc.plot_transmissibility(act, vs), out / "fig3_transmissibility")
+    ctrls = {f"Controller 2 ({tag})": d.controller for tag, d in designs.items()}
+    hc.save_figure(hc.plot_fig6(ctrls, act, sdof), out / "fig6_frf")
+    hc.save_figure(hc.plot_controller_bode(ctrls), out / "controller_bode")
+    print(f"\nwrote {len(rows)} archives and plots to {out}/ "
+          f"in {time.perf_counter() - t_start:.1f} s")
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
