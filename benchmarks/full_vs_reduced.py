@@ -24,7 +24,9 @@ computes, in one run:
   best nominal reduction at the SDOF object's 146 Hz peak (``bt-reduction``) --
   gamma and reduction are *not* aligned on this plant, so both are shown;
 * **direct fixed order**: ``synthesize(plant, order=k, seed=...)`` (CasADi/IPOPT);
-  recorded as "not available" while that path does not exist;
+  recorded as "not available" while that path does not exist, and its
+  ``SynthesisError`` status when it fails; with ``--quick``: ``restarts=0`` and
+  no further timing repeat once a design's samples exceed 12 s;
 * for every listed controller: certified gamma (fresh ``hinf_norm`` of the
   closed loop), gamma/gamma*, stability, the exact robust margin alpha* over the
   +-50 % box (``hinf_casadi.robustness``; with the paper's SDOF object and with the
@@ -35,7 +37,10 @@ computes, in one run:
 * **baselines in the same run**: ``control.hinfsyn`` and SLICOT SB10AD job=1 on
   ``scale_plant(plant)[0]`` (hinfsyn fails on the raw plant: "had not full row
   rank"); their claimed and certified gamma; every time is also given as a ratio
-  to both.
+  to both. hinfsyn runs (and is timed) in a forked child process that is cut
+  off after ``--hinfsyn-timeout`` (default 600 s, quick 60 s; it takes ~10 s on
+  the paper's plant but ~200 s on ``other_pair``); SB10AD is timed over
+  max(repeats, 5) calls.
 
 Outputs: a Markdown table on stdout (on stderr with ``--json``, which prints the
 JSON document instead), ``full_vs_reduced_<plant>[_quick].json`` (every figure,
@@ -96,13 +101,19 @@ def _timing(samples) -> dict:
             "repeats": len(s), "samples": s}
 
 
-def _timed(fn, repeats: int):
-    """Call ``fn`` ``repeats`` times; return (last result, timing dict)."""
+def _timed(fn, repeats: int, budget: float | None = None):
+    """Call ``fn`` ``repeats`` times; return (last result, timing dict).
+
+    With ``budget`` (s), no further repeat starts once the samples add up to
+    more than it (at least one call; ``timing["repeats"]`` says how many ran).
+    """
     out, samples = None, []
     for _ in range(max(int(repeats), 1)):
         t0 = time.perf_counter()
         out = fn()
         samples.append(time.perf_counter() - t0)
+        if budget is not None and sum(samples) > budget:
+            break
     return out, _timing(samples)
 
 
@@ -313,10 +324,12 @@ def run_full_order(plant, ev: Evaluator, repeats: int):
     ev.gamma_star = min(x[1].gamma for x in runs if x[1].success)
     for key, dd, tt in runs:
         label = f"full-{dd.method}"
+        source = "synthesize(plant)" if key == "auto" else "lmi_synthesis(plant)"
         entries[key] = ev.evaluate(dd.controller, label=label, method=f"full order ({dd.method})",
-                                   order=dd.order, source=dd.solver_status, timing=tt,
+                                   order=dd.order, source=source, timing=tt,
                                    claimed=dd.gamma_bound, design_gamma=dd.gamma,
-                                   extra={"design_wall_time": dd.wall_time})
+                                   extra={"design_wall_time": dd.wall_time,
+                                          "solver_status": dd.solver_status})
     return entries, designs
 
 
@@ -427,8 +440,8 @@ def run_truncations(plant, ev, sources, orders, repeats, scaling):
 def _fixed_order_available():
     try:
         mod = importlib.import_module("hinf_casadi.synthesis.fixed_order")
-    except ImportError as exc:
-        return None, f"not available ({exc})"
+    except ImportError:
+        return None, "not available"
     if not hasattr(mod, "fixed_order_synthesis"):
         return None, "not available (no fixed_order_synthesis)"
     return mod, ""
@@ -438,25 +451,36 @@ def _restart_option(mod, restarts):
     """Map ``--restarts`` onto the fixed-order path's option name, if it has one."""
     if restarts is None:
         return {}
-    try:
-        params = inspect.signature(mod.fixed_order_synthesis).parameters
-    except (TypeError, ValueError):
-        return {}
-    for name in ("restarts", "n_restarts", "nrestarts", "starts"):
+    fields = getattr(getattr(mod, "FixedOrderOptions", None), "__dataclass_fields__", None)
+    if fields:
+        params = set(fields)
+    else:
+        try:
+            params = set(inspect.signature(mod.fixed_order_synthesis).parameters)
+        except (TypeError, ValueError):
+            return {}
+    for name in ("restarts", "n_restarts", "nrestarts"):
         if name in params:
             return {name: int(restarts)}
     return {}
 
 
-def run_fixed_order(plant, ev, orders, seed, repeats, restarts):
+def run_fixed_order(plant, ev, orders, seed, repeats, restarts, budget=None):
     mod, why = _fixed_order_available()
     rows = {}
     if mod is None:
         return {k: {"entries": [], "status": f"fixed-order: {why}"} for k in orders}, {}
     opts = _restart_option(mod, restarts)
     for k in _progress(orders, "fixed order"):
+        gammas = []
+
+        def design(k=k, gammas=gammas):
+            d = hc.synthesize(plant, order=k, seed=seed, **opts)
+            gammas.append(d.gamma)
+            return d
+
         try:
-            d, t = _timed(lambda k=k: hc.synthesize(plant, order=k, seed=seed, **opts), repeats)
+            d, t = _timed(design, repeats, budget)
         except hc.SynthesisError as exc:
             rows[k] = {"entries": [], "status": f"fixed-order: SynthesisError (status "
                        f"{getattr(exc, 'status', None)!r}): {' '.join(str(exc).split())[:200]}"}
@@ -469,7 +493,9 @@ def run_fixed_order(plant, ev, orders, seed, repeats, restarts):
                         order=d.order, source=d.solver_status, timing=t,
                         claimed=d.gamma_bound, design_gamma=d.gamma,
                         extra={"design_wall_time": d.wall_time, "seed": d.seed,
-                               "iterations": d.iterations})
+                               "iterations": d.iterations, "repeat_gammas": gammas,
+                               "deterministic": len(set(gammas)) == 1,
+                               "solver_status": d.solver_status})
         if d.order != k:
             e["certified"] = False
             e["order_mismatch"] = f"asked for order {k}, got {d.order}"
@@ -477,7 +503,49 @@ def run_fixed_order(plant, ev, orders, seed, repeats, restarts):
     return rows, opts
 
 
-def run_baselines(plant, repeats_hinfsyn, repeats_sb, skip_hinfsyn):
+def _hinfsyn_child(conn, s, nmeas, ncon, reps):
+    """Child process: time control.hinfsyn ``reps`` times, send samples and the result."""
+    try:
+        samples, res = [], None
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = ct.hinfsyn(s, nmeas, ncon)
+            samples.append(time.perf_counter() - t0)
+        K = res[0]
+        conn.send(("ok", samples, [np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D)],
+                   float(res[2])))
+    except Exception as exc:  # noqa: BLE001 - reported to the parent
+        conn.send(("error", f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}"))
+    finally:
+        conn.close()
+
+
+def _run_hinfsyn(gs, reps, timeout):
+    """control.hinfsyn in a forked child (timed inside it) so a slow call can be cut off."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_hinfsyn_child, args=(child, gs.system, gs.nmeas, gs.ncon, reps))
+    proc.start()
+    child.close()
+    try:
+        if not parent.poll(timeout):
+            return None, f"timeout: no result within {timeout:g} s ({reps} call(s))"
+        msg = parent.recv()
+    finally:
+        if proc.is_alive():
+            proc.terminate()
+        proc.join(5)
+        parent.close()
+    if msg[0] != "ok":
+        return None, msg[1]
+    return (msg[1], ct.ss(*msg[2]), msg[3]), None
+
+
+def run_baselines(plant, repeats_hinfsyn, repeats_sb, skip_hinfsyn, hinfsyn_timeout=None):
     gs, sc = scale_plant(plant)
     s = gs.system
     A, B, C, D = (np.asarray(M, dtype=float) for M in (s.A, s.B, s.C, s.D))
@@ -487,22 +555,27 @@ def run_baselines(plant, repeats_hinfsyn, repeats_sb, skip_hinfsyn):
         g, w = hc.hinf_norm(plant.closed_loop(K))
         return float(g), bool(math.isfinite(g))
 
-    def hinfsyn():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return ct.hinfsyn(s, gs.nmeas, gs.ncon)
-
     def sb10ad():
         import slycot
 
         return slycot.sb10ad(A.shape[0], B.shape[1], C.shape[0], gs.ncon, gs.nmeas, 1e6,
                              A, B, C, D, job=1)
 
+    what_h = ("control.hinfsyn on scale_plant(plant)[0] (timed inside a forked child "
+              "process, cut off after the timeout)")
+    if not skip_hinfsyn:
+        res, err = _run_hinfsyn(gs, repeats_hinfsyn, hinfsyn_timeout)
+        if err is not None:
+            out["hinfsyn"] = {"what": what_h, "error": err, "time": None}
+        else:
+            samples, Ks, claim = res
+            K = sc.controller_to_original(Ks)
+            g, stable = certify(K)
+            out["hinfsyn"] = {"what": what_h, "claimed_gamma": claim, "certified_gamma": g,
+                              "stable": stable, "time": _timing(samples), "order": K.nstates,
+                              "error": None}
     cases = [("sb10ad_job1", sb10ad, repeats_sb, "SLICOT SB10AD job=1 (bisection from 1e6) "
               "on scale_plant(plant)[0]")]
-    if not skip_hinfsyn:
-        cases.insert(0, ("hinfsyn", hinfsyn, repeats_hinfsyn,
-                         "control.hinfsyn on scale_plant(plant)[0]"))
     for name, fn, reps, what in cases:
         try:
             res, t = _timed(fn, reps)
@@ -510,10 +583,7 @@ def run_baselines(plant, repeats_hinfsyn, repeats_sb, skip_hinfsyn):
             out[name] = {"what": what, "error": f"{type(exc).__name__}: "
                          f"{' '.join(str(exc).split())[:200]}", "time": None}
             continue
-        if name == "hinfsyn":
-            Ks, claim = res[0], float(res[2])
-        else:
-            claim, Ks = float(res[0]), ct.ss(*res[1:5])
+        claim, Ks = float(res[0]), ct.ss(*res[1:5])
         K = sc.controller_to_original(Ks)
         g, stable = certify(K)
         out[name] = {"what": what, "claimed_gamma": claim, "certified_gamma": g,
@@ -559,10 +629,11 @@ def markdown(result) -> str:
         "",
         f"gamma* = {gs:.7g} (lowest certified full-order gamma of this run; registry "
         f"gamma_opt = {_f(result['plant'].get('gamma_opt_reference'), '{:.7g}')}). "
-        "alpha*: exact robust-stability margin over the +-box (>= 1 certifies it) with the "
-        "SDOF object / with the design model; dB: reduction at the SDOF object's "
-        f"{_f(result.get('reduction_peak_hz'), '{:.1f}')} Hz peak, nominal and worst case "
-        "over the box.",
+        + ("alpha*: exact robust-stability margin over the +-box (>= 1 certifies it) with the "
+           "SDOF object / with the design model; dB: reduction at the SDOF object's "
+           f"{_f(result.get('reduction_peak_hz'), '{:.1f}')} Hz peak, nominal and worst case "
+           "over the box." if result.get("reduction_peak_hz") else
+           "alpha* and dB: n/a (this plant has no actuator model)."),
         "",
         "| k | controller | source | gamma | gamma/gamma* | stable | alpha* SDOF / design "
         "| f_crit [Hz] | nominal [dB] | worst [dB] | max pole [Hz] | time [s] median (min-max) "
@@ -603,19 +674,22 @@ def markdown(result) -> str:
         for e in r["fixed_order"]["entries"]:
             lines.append(row(e, k))
         if not r["fixed_order"]["entries"]:
-            lines.append(f"| {k} | fixed-order | {r['fixed_order']['status']} |" + " |" * 11)
+            st = r["fixed_order"]["status"]
+            st = st if len(st) <= 120 else st[:117] + "..."
+            lines.append(f"| {k} | fixed-order | {st} |" + " |" * 11)
     lines += ["", "Baselines (same run, same scaled plant):", "",
               "| method | time [s] median (min-max) | repeats | claimed gamma | certified gamma "
-              "| stable |", "|---|---|---|---|---|---|"]
+              "| stable | / SB10AD |", "|---|---|---|---|---|---|---|"]
     for name in ("hinfsyn", "sb10ad_job1"):
         e = b.get(name) or {}
         if e.get("time") is None:
-            lines.append(f"| {name} | {e.get('error', 'n/a')} | | | | |")
+            lines.append(f"| {name} | {e.get('error', 'n/a')} | | | | | |")
             continue
         t = e["time"]
         lines.append(f"| {name} | {t['median']:.3g} ({t['min']:.3g}-{t['max']:.3g}) | "
                      f"{t['repeats']} | {_f(e['claimed_gamma'], '{:.6g}')} | "
-                     f"{_f(e['certified_gamma'], '{:.6g}')} | {e['stable']} |")
+                     f"{_f(e['certified_gamma'], '{:.6g}')} | {e['stable']} | "
+                     f"{ratio(t, tsb)} |")
     lines += ["", f"Balanced-truncation search over {len(result['truncation_sources'])} "
               f"full-order controllers: {result['truncation_search_time']:.2f} s for all "
               "orders (designs excluded; time column = producing the source controller + "
@@ -635,7 +709,10 @@ def markdown(result) -> str:
             txt += (f"; best reduction {br['label']} ({br['nominal_reduction_db']:.1f} dB, "
                     f"gamma/gamma* = {br['gamma_ratio']:.5f})")
         lines.append(txt)
-    lines += ["", f"all listed controllers certified: {result['all_certified']}"]
+    lines += ["", f"all listed controllers certified: {result['all_certified']}"
+              f" ({result['n_listed']} listed); orders without a fixed-order design: "
+              f"{result['fixed_order_missing'] or 'none'}; without a stabilizing truncation: "
+              f"{result['truncation_missing'] or 'none'}"]
     return "\n".join(lines)
 
 
@@ -650,7 +727,7 @@ def plot(result, path: Path) -> None:
     series = {"bt-gamma": ("balanced truncation (lowest gamma)", "o", "C0"),
               "bt-reduction": ("balanced truncation (best reduction)", "s", "C1"),
               "fixed-order": ("direct fixed order (CasADi/IPOPT)", "^", "C2")}
-    floor = 1e-7
+    lin = 1e-5  # symlog: linear within +-lin, so gamma < gamma* stays visible
     for tag, (lab, sty, col) in series.items():
         pts = [(e["order"], e) for r in result["rows"]
                for e in r["balanced_truncation"]["entries"] + r["fixed_order"]["entries"]
@@ -658,8 +735,8 @@ def plot(result, path: Path) -> None:
         if not pts:
             continue
         ks = [k for k, _ in pts]
-        ax_g.semilogy(ks, [max(e["gamma_ratio"] - 1.0, floor) if e["gamma_ratio"] else np.nan
-                           for _, e in pts], sty + "-", color=col, label=lab)
+        ax_g.plot(ks, [e["gamma_ratio"] - 1.0 if e["gamma_ratio"] else np.nan
+                       for _, e in pts], sty + "-", color=col, label=lab)
         nom = [e["nominal_reduction_db"] if e["nominal_reduction_db"] is not None else np.nan
                for _, e in pts]
         wst = [e["worst_reduction_db"] if e.get("worst_reduction_db") is not None else np.nan
@@ -667,39 +744,45 @@ def plot(result, path: Path) -> None:
         ax_r.plot(ks, nom, sty + "-", color=col, label=f"{lab}, nominal")
         ax_r.plot(ks, wst, sty + ":", color=col, alpha=0.6, mfc="none",
                   label=f"{lab}, worst case")
-    full = result["full_order"].get("auto")
-    if isinstance(full, dict):
-        ax_g.axhline(max(full["gamma_ratio"] - 1.0, floor), color="k", lw=0.8, ls="--",
-                     label=f"full order ({full['order']} states)")
+    for key, ls in (("auto", "--"), ("lmi", "-.")):
+        full = result["full_order"].get(key)
+        if not isinstance(full, dict):
+            continue
+        ax_g.axhline(full["gamma_ratio"] - 1.0, color="k", lw=0.8, ls=ls,
+                     label=f"{full['label']} ({full['order']} states)")
         if full.get("nominal_reduction_db") is not None:
-            ax_r.axhline(full["nominal_reduction_db"], color="k", lw=0.8, ls="--",
-                         label="full order, nominal")
+            ax_r.axhline(full["nominal_reduction_db"], color="k", lw=0.8, ls=ls,
+                         label=f"{full['label']}, nominal")
     ax_g.set_xlabel("controller order k")
-    ax_g.set_ylabel("gamma / gamma* - 1  (log; floor 1e-7)")
+    ax_g.set_yscale("symlog", linthresh=lin)
+    ax_g.set_ylabel(f"gamma / gamma* - 1  (symlog, linear below {lin:g})")
     ax_g.set_title("certified H-infinity level vs order")
     ax_g.grid(True, which="both", alpha=0.3)
     ax_g.legend(fontsize=7)
     ax_r.set_xlabel("controller order k")
-    ax_r.set_ylabel(f"reduction at {_f(result.get('reduction_peak_hz'), '{:.0f}')} Hz peak [dB]")
+    ax_r.set_ylabel(f"reduction at {_f(result.get('reduction_peak_hz'), '{:.0f}')} Hz peak [dB]"
+                    " (lower = better)")
     ax_r.set_title("SDOF object: nominal and worst case over the box")
     ax_r.grid(True, alpha=0.3)
-    ax_r.legend(fontsize=6)
+    ax_r.legend(fontsize=6, loc="center right")
+    for ax in (ax_g, ax_r):
+        ax.xaxis.get_major_locator().set_params(integer=True)
     # trade-off: every certified truncation candidate
     pts = [(r["order"], c) for r in result["rows"] for c in r["balanced_truncation"]["candidates"]
            if c.get("stable") and c.get("nominal_reduction_db") is not None]
     if pts:
-        sc = ax_t.scatter([max(c["gamma_ratio"] - 1, floor) for _, c in pts],
+        sc = ax_t.scatter([c["gamma_ratio"] - 1 for _, c in pts],
                           [c["nominal_reduction_db"] for _, c in pts],
                           c=[k for k, _ in pts], cmap="viridis", s=18, label="BT candidates")
         fig.colorbar(sc, ax=ax_t, label="order k")
     fo = [e for r in result["rows"] for e in r["fixed_order"]["entries"]
           if e.get("nominal_reduction_db") is not None]
     if fo:
-        ax_t.scatter([max(e["gamma_ratio"] - 1, floor) for e in fo],
+        ax_t.scatter([e["gamma_ratio"] - 1 for e in fo],
                      [e["nominal_reduction_db"] for e in fo], marker="^", s=60,
                      facecolors="none", edgecolors="C2", label="fixed order")
-    ax_t.set_xscale("log")
-    ax_t.set_xlabel("gamma / gamma* - 1  (log)")
+    ax_t.set_xscale("symlog", linthresh=lin)
+    ax_t.set_xlabel(f"gamma / gamma* - 1  (symlog, linear below {lin:g})")
     ax_t.set_ylabel("nominal reduction [dB]")
     ax_t.set_title("trade-off: gamma vs reduction")
     ax_t.grid(True, which="both", alpha=0.3)
@@ -741,9 +824,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--hinfsyn-repeats", type=int, default=None,
                     help="repeats of control.hinfsyn (default: --repeats; 1 with --quick)")
     ap.add_argument("--restarts", type=int, default=None,
-                    help="fixed-order random restarts (default: the path's own; quick: 2)")
+                    help="fixed-order random restarts (default: the path's own; quick: 0)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the fixed-order restarts")
     ap.add_argument("--no-hinfsyn", action="store_true", help="skip control.hinfsyn")
+    ap.add_argument("--hinfsyn-timeout", type=float, default=None,
+                    help="seconds before control.hinfsyn is cut off (default 600; quick: 60)")
     ap.add_argument("--grid", type=int, default=ROBUST_GRID[0],
                     help="robustness grid points per axis (default 41)")
     ap.add_argument("--out", default=str(DEFAULT_OUT), help="output directory")
@@ -760,7 +845,7 @@ def run(args) -> dict:
     orders = _orders(args.orders, n)
     if orders is None:
         orders = [k for k in QUICK_ORDERS if k <= n] if args.quick else list(range(0, n + 1))
-    restarts = args.restarts if args.restarts is not None else (2 if args.quick else None)
+    restarts = args.restarts if args.restarts is not None else (0 if args.quick else None)
     hreps = args.hinfsyn_repeats if args.hinfsyn_repeats is not None else (
         1 if args.quick else args.repeats)
     ev = Evaluator(plant, grid=(args.grid, args.grid))
@@ -769,8 +854,13 @@ def run(args) -> dict:
                                         if isinstance(e, dict)})
     _, scaling = scale_plant(plant)
     bt_rows, search = run_truncations(plant, ev, sources, orders, args.repeats, scaling)
-    fo_rows, fo_opts = run_fixed_order(plant, ev, orders, args.seed, args.repeats, restarts)
-    baselines = run_baselines(plant, hreps, args.repeats, args.no_hinfsyn)
+    fo_budget = 12.0 if args.quick else None  # quick: stop repeating a slow design
+    fo_rows, fo_opts = run_fixed_order(plant, ev, orders, args.seed, args.repeats, restarts,
+                                       fo_budget)
+    htimeout = args.hinfsyn_timeout if args.hinfsyn_timeout is not None else (
+        60.0 if args.quick else 600.0)
+    # SB10AD takes ~10 ms here: a few more samples cost nothing and steady its median
+    baselines = run_baselines(plant, hreps, max(args.repeats, 5), args.no_hinfsyn, htimeout)
     rows = [{"order": k, "balanced_truncation": bt_rows[k], "fixed_order": fo_rows[k]}
             for k in orders]
     result = {
@@ -778,7 +868,9 @@ def run(args) -> dict:
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "command": [Path(sys.argv[0]).name, *(args.argv or [])],
         "seed": args.seed, "quick": bool(args.quick), "repeats": args.repeats,
-        "hinfsyn_repeats": hreps, "restarts": restarts, "fixed_order_options": fo_opts,
+        "hinfsyn_repeats": hreps, "hinfsyn_timeout": htimeout, "restarts": restarts,
+        "fixed_order_repeat_budget_s": fo_budget,
+        "fixed_order_options": fo_opts,
         "orders": orders,
         "plant": {"name": ref.name, "description": ref.description, "nstates": n,
                   "gamma_opt_reference": ref.gamma_opt, "gamma_opt_source": ref.source},
@@ -798,6 +890,9 @@ def run(args) -> dict:
     listed = _listed(result)
     result["n_listed"] = len(listed)
     result["all_certified"] = bool(listed) and all(e["certified"] for e in listed)
+    result["fixed_order_missing"] = [r["order"] for r in rows if not r["fixed_order"]["entries"]]
+    result["truncation_missing"] = [r["order"] for r in rows
+                                    if not r["balanced_truncation"]["entries"]]
     result["total_wall_time"] = time.perf_counter() - t_start
     return result
 
@@ -809,6 +904,8 @@ def main(argv=None) -> int:
         args = ap.parse_args(argv)
         if args.repeats < 1 or (args.hinfsyn_repeats is not None and args.hinfsyn_repeats < 1):
             ap.error("--repeats and --hinfsyn-repeats must be >= 1")
+        if args.hinfsyn_timeout is not None and not args.hinfsyn_timeout > 0:
+            ap.error("--hinfsyn-timeout must be > 0")
         if args.grid < 2:
             ap.error("--grid must be >= 2")
         n = REFERENCE_PLANTS[args.plant].plant().nstates

@@ -43,6 +43,7 @@ from .norms import NormCertificate, hinf_norm, hinf_norm_certificate
 
 # isort: split
 # --- synthesis (synthesis/) ---
+from .reduction import BalancedTruncation, balanced_truncation, balanced_truncation_report
 from .synthesis import (
     AssumptionReport,
     check_assumptions,
@@ -96,6 +97,9 @@ __all__ = [
     "reference_plant",
     "regularize",
     "riccati_synthesis",
+    "BalancedTruncation",
+    "balanced_truncation",
+    "balanced_truncation_report",
     "synthesize",
     "ActuatorUncertainty",
     "ArchiveError",

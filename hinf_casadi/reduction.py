@@ -22,7 +22,12 @@ Procedure (:func:`balanced_truncation_report`)
    A P + P A' + B B' = 0, A' Q + Q A + C' C = 0, the SVD L_o' L_c = U S V'
    (S = the Hankel singular values sigma_i) and the projections
    T_r = L_c V_r S_r^-1/2, T_l = S_r^-1/2 U_r' L_o'. D is kept, so
-   K~_s(inf) is unchanged.
+   K~_s(inf) is unchanged. The factors come directly from Hammarling's
+   method (SLICOT SB03OD, via slycot) after an exact power-of-two diagonal
+   balancing; SciPy's Lyapunov solver is the fallback. (Forming P and Q
+   first loses the small sigma_i: on the paper's controller, whose sigma_i
+   span 1e9 ... 1e-3 and which has two nearly coincident lightly damped pole
+   pairs, sigma_5 came out 2 % wrong that way.)
 4. Map back to the original units.
 
 For the stable part the classical bound holds:
@@ -51,6 +56,7 @@ import numpy as np
 import scipy.linalg as sl
 
 from .exceptions import ParameterError
+from .lft import balance_states
 from .plant import GeneralizedPlant
 from .scaling import PlantScaling, scale_plant
 
@@ -207,21 +213,57 @@ def stable_unstable_split(A, B, C, tol: float = STABILITY_TOL):
     return (T11, Bs, Ct[:, :ns]), (T22, Bt[ns:], Cu)
 
 
-def _gramian_factor(A, BB):
-    """Square factor L with L L' = P, A P + P A' + BB = 0 (P clipped to >= 0)."""
+def _factor_scipy(A, BB):
+    """Square L with L L' = P, A P + P A' + BB = 0 (Bartels-Stewart, P clipped to >= 0)."""
     P = sl.solve_continuous_lyapunov(A, -BB)
     P = 0.5 * (P + P.T)
     w, V = np.linalg.eigh(P)
-    w = np.clip(w, 0.0, None)
-    return V * np.sqrt(w)
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def _factor_hammarling(A, B, trans):
+    """Cholesky factor of a Gramian directly (Hammarling's method, SLICOT SB03OD).
+
+    ``trans='T'``: L with L L' = P, A P + P A' + B B' = 0 (B is n x m);
+    ``trans='N'``: L with L L' = Q, A' Q + Q A + B' B = 0 (B is p x n).
+    """
+    from slycot import sb03od
+
+    n = A.shape[0]
+    if trans == "T":
+        m = B.shape[1]
+        Bp = np.zeros((n, max(n, m)))
+        Bp[:, :m] = B
+    else:
+        m = B.shape[0]
+        Bp = np.zeros((max(n, m), n))
+        Bp[:m] = B
+    U, scale, _ = sb03od(n, m, A.copy(), np.zeros((n, n)), Bp, dico="C", trans=trans)
+    U = np.triu(U[:n, :n]) / scale
+    return U if trans == "T" else U.T
+
+
+def _gramian_factors(A, B, C):
+    """(L_c, L_o) with L_c L_c' = P and L_o L_o' = Q for a stable (A, B, C).
+
+    Hammarling's method (SLICOT SB03OD) computes the factors without forming
+    P and Q, which keeps the small Hankel singular values accurate when they
+    span many decades (the paper's controllers: 1e9 ... 1e-3); the fallback is
+    SciPy's Bartels-Stewart solver plus a symmetric square root.
+    """
+    try:
+        return _factor_hammarling(A, B, "T"), _factor_hammarling(A, C, "N")
+    except Exception:  # noqa: BLE001 - slycot missing or SLICOT failure: use SciPy
+        return _factor_scipy(A, B @ B.T), _factor_scipy(A.T, C.T @ C)
 
 
 def hankel_singular_values(A, B, C) -> np.ndarray:
     """Hankel singular values of a stable (A, B, C), descending (square-root method)."""
+    A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
     if A.shape[0] == 0:
         return np.zeros(0)
-    Lc = _gramian_factor(A, B @ B.T)
-    Lo = _gramian_factor(A.T, C.T @ C)
+    A, B, C, _ = balance_states(A, B, C)
+    Lc, Lo = _gramian_factors(A, B, C)
     return np.linalg.svd(Lo.T @ Lc, compute_uv=False)
 
 
@@ -230,8 +272,8 @@ def _truncate_stable(A, B, C, k):
     n = A.shape[0]
     if n == 0:
         return A, B, C, np.zeros(0)
-    Lc = _gramian_factor(A, B @ B.T)
-    Lo = _gramian_factor(A.T, C.T @ C)
+    A, B, C, _ = balance_states(A, B, C)  # exact power-of-two similarity
+    Lc, Lo = _gramian_factors(A, B, C)
     U, s, Vt = np.linalg.svd(Lo.T @ Lc)
     if k == n:
         return A, B, C, s

@@ -52,8 +52,8 @@ def main(argv=None) -> int:
     for tag, d in designs.items():
         rep = hc.robustness(d.controller, act, unc, structure=sdof, grid=(41, 41))
         path = hc.save_design(out / f"controller2_{tag}.h5", d, robustness=rep, overwrite=True)
-        fmax = np.max(np.abs(d.closed_loop_poles)) if d.order == 0 else np.max(
-            np.abs(np.linalg.eigvals(np.asarray(d.controller.A)))) / (2 * np.pi)
+        poles = np.linalg.eigvals(np.asarray(d.controller.A)) if d.order else np.zeros(0)
+        fmax = float(np.max(np.abs(poles), initial=0.0)) / (2 * np.pi)  # Hz, 0 for a gain
         rows.append((tag, d, rep, fmax, path))
         failed |= not (d.success and rep.certified)
         hc.save_figure(hc.plot_robustness(rep), out / f"robustness_{tag}")

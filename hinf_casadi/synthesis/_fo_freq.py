@@ -1,0 +1,194 @@
+"""Frequency data of a (scaled) generalized plant for the fixed-order NLP.
+
+The closed loop of eqs (15)-(18) with u = K y' is, at every frequency,
+
+    T(j w) = G11 + G12 K (I - G22 K)^-1 G21 ,
+
+so once the plant's frequency response is computed (accurately, by one
+Hessenberg solve per frequency), T(j w) for any controller costs only K(j w)
+and an nmeas x nmeas solve. The NLP samples T at a finite set of frequencies;
+this module also evaluates T on a dense grid and polishes its local maxima,
+which is how the sample set is refined.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sl
+from scipy.optimize import minimize_scalar
+
+from ._fo_param import freq_response_grid
+
+__all__ = ["PlantFreq"]
+
+
+def _hess(A, B, C):
+    H, Z = sl.hessenberg(A, calc_q=True)
+    return H, Z.T @ B, C @ Z
+
+
+@dataclass
+class PlantFreq:
+    """Plant blocks, its loop realization and frequency responses (scaled units).
+
+    Attributes
+    ----------
+    blocks : tuple
+        (A, B1, B2, C1, C2, D11, D12, D21, D22) of the scaled plant.
+    loop : tuple
+        Minimal realization (A22, B2, C2, D22) of G22 (u -> y'), used by the
+        stability (Lyapunov) constraint.
+    fixed_modes : numpy.ndarray
+        Eigenvalues of A that are not poles of the loop realization (modes no
+        controller can move).
+    wmin, wmax : float
+        Frequency range (rad/s, scaled) of the plant's poles and zeros.
+    """
+
+    blocks: tuple
+    loop: tuple
+    fixed_modes: np.ndarray
+    wmin: float
+    wmax: float
+
+    @classmethod
+    def from_plant(cls, scaled_plant) -> PlantFreq:
+        import control as ct
+
+        blocks = scaled_plant.blocks()
+        A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
+        n = A.shape[0]
+        if n:
+            g22 = ct.ss(A, B2, C2, D22)
+            try:
+                m = ct.minreal(g22, tol=1e-10 * max(1.0, np.abs(A).max()), verbose=False)
+                loop = tuple(np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
+            except Exception:  # noqa: BLE001 -- fall back to the full realization
+                loop = (A, B2, C2, D22)
+            lam = np.linalg.eigvals(A)
+            lam_loop = np.linalg.eigvals(loop[0]) if loop[0].size else np.array([])
+            fixed = _multiset_difference(lam, lam_loop)
+            mags = np.abs(lam)
+            mags = mags[mags > 1e-12 * max(1.0, mags.max(initial=0.0))]
+        else:
+            loop = (A, B2, C2, D22)
+            fixed = np.array([])
+            mags = np.array([])
+        if mags.size:
+            wmin, wmax = float(mags.min()), float(mags.max())
+        else:
+            wmin = wmax = 1.0
+        return cls(blocks, loop, fixed, wmin, wmax)
+
+    # ----------------------------------------------------------------- evaluation
+    @property
+    def dims(self):
+        """(n, m1, ncon, p1, nmeas)."""
+        A, B1, B2, C1, C2 = self.blocks[:5]
+        return A.shape[0], B1.shape[1], B2.shape[1], C1.shape[0], C2.shape[0]
+
+    def response(self, omega) -> tuple:
+        """(G11, G12, G21, G22) at rad/s ``omega`` (scaled): complex (nw, ., .) arrays.
+
+        ``omega = inf`` gives the feed-through blocks.
+        """
+        A, B1, B2, C1, C2, D11, D12, D21, D22 = self.blocks
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        n = A.shape[0]
+        B = np.hstack([B1, B2])
+        C = np.vstack([C1, C2])
+        D = np.block([[D11, D12], [D21, D22]])
+        out = np.empty((omega.size,) + D.shape, dtype=complex)
+        out[:] = D
+        if n:
+            if not hasattr(self, "_hz"):
+                self._hz = _hess(A, B, C)
+            H, Bt, Ct = self._hz
+            eye = np.eye(n)
+            for i, w in enumerate(omega):
+                if math.isfinite(w):
+                    out[i] = Ct @ sl.solve(1j * w * eye - H, Bt) + D
+        m1, p1 = B1.shape[1], C1.shape[0]
+        return out[:, :p1, :m1], out[:, :p1, m1:], out[:, p1:, :m1], out[:, p1:, m1:]
+
+    @staticmethod
+    def closed_loop_response(G, Kjw) -> np.ndarray:
+        """T(j w) = G11 + G12 K (I - G22 K)^-1 G21 for stacked K(j w) (nw, ncon, nmeas)."""
+        G11, G12, G21, G22 = G
+        ny = G22.shape[1]
+        M = np.eye(ny)[None] - G22 @ Kjw
+        return G11 + G12 @ Kjw @ np.linalg.solve(M, G21)
+
+    @staticmethod
+    def sigma_max(T) -> np.ndarray:
+        """Largest singular value per frequency."""
+        if T.shape[1] == 1 or T.shape[2] == 1:
+            return np.sqrt(np.sum(np.abs(T) ** 2, axis=(1, 2)))
+        return np.linalg.svd(T, compute_uv=False)[:, 0]
+
+    def sigma(self, st, theta, omegas, betas, omega, G=None) -> np.ndarray:
+        """sigma_max(T(j w)) of the controller ``theta`` at ``omega`` (finite)."""
+        if G is None:
+            G = self.response(omega)
+        K = freq_response_grid(st, theta, omegas, betas, omega)
+        return self.sigma_max(self.closed_loop_response(G, K))
+
+    def sigma_inf(self, st, theta) -> float:
+        """sigma_max(T(j inf)) (feed-through of the closed loop)."""
+        A, B1, B2, C1, C2, D11, D12, D21, D22 = self.blocks
+        from ._fo_param import _dk, _np_zeros, _unpack
+
+        _, d = _unpack(st, np.asarray(theta, dtype=float))
+        Dk = _dk(st, d, _np_zeros)
+        M = np.eye(D22.shape[0]) - D22 @ Dk
+        T = D11 + D12 @ Dk @ np.linalg.solve(M, D21)
+        return float(np.linalg.svd(T, compute_uv=False)[0]) if T.size else 0.0
+
+    def local_maxima(self, st, theta, omegas, betas, grid, Ggrid, top: int = 6,
+                     xrtol: float = 1e-7):
+        """Polished local maxima (omega, sigma) of sigma_max(T) on ``grid``, best first."""
+        s = self.sigma(st, theta, omegas, betas, grid, Ggrid)
+        nw = s.size
+        idx = [i for i in range(nw)
+               if (i == 0 or s[i] >= s[i - 1]) and (i == nw - 1 or s[i] >= s[i + 1])]
+        idx = sorted(idx, key=lambda i: -s[i])[:top]
+        out = []
+        lg = np.log(grid)
+        for i in idx:
+            lo = lg[max(i - 1, 0)]
+            hi = lg[min(i + 1, nw - 1)]
+            best_w, best_s = float(grid[i]), float(s[i])
+            if hi > lo:
+                def f(x):
+                    return -float(self.sigma(st, theta, omegas, betas, np.array([math.exp(x)]))[0])
+
+                r = minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                                    options={"xatol": xrtol, "maxiter": 60})
+                if -r.fun > best_s:
+                    best_w, best_s = math.exp(float(r.x)), float(-r.fun)
+            out.append((best_w, best_s))
+        out.sort(key=lambda p: -p[1])
+        return out
+
+
+def _multiset_difference(lam, sub, rtol=1e-6):
+    """Elements of ``lam`` not matched (within rtol) by an element of ``sub``."""
+    lam = list(lam)
+    for z in sub:
+        if not lam:
+            break
+        d = [abs(x - z) for x in lam]
+        j = int(np.argmin(d))
+        if d[j] <= rtol * max(1.0, abs(z)):
+            lam.pop(j)
+    return np.array(lam)
+
+
+def base_grid(wmin: float, wmax: float, npts: int, decades_out: float = 1.5) -> np.ndarray:
+    """Log-spaced grid covering the plant's dynamics plus ``decades_out`` each side, and 0."""
+    lo = math.log10(wmin) - decades_out
+    hi = math.log10(wmax) + decades_out
+    return np.concatenate([[0.0], np.logspace(lo, hi, npts - 1)])

@@ -1,0 +1,656 @@
+"""Fixed-order H-infinity synthesis as a CasADi NLP solved by IPOPT.
+
+Problem: for the generalized plant G of eqs (15)-(18) (Fig. 4(b)) and a
+controller order k in [0, n], find u = K y' with k states minimizing
+gamma = ||F_l(G, K)||_inf, the quantity whose value below 1 on the
+w_e -> z_e channel is the small-gain robust-stability condition for the
+actuator errors of eq (10) (Section 3.2).
+
+Formulation (details in :mod:`._fo_nlp` and :mod:`._fo_param`):
+
+* the plant is scaled (:func:`~hinf_casadi.scale_plant`), which makes the
+  21 Hz ... 42 kHz dynamics of the paper's plant O(1);
+* K is a parallel bank of normalized second-order sections (plus one first
+  order section for odd k), a well-conditioned, DSP-ready parametrization in
+  which an upper bound on the pole frequencies is linear;
+* performance: sigma_max(T(j w_i))^2 <= t at sampled frequencies (plus
+  w = inf), written as principal minors of t I - T^H T >= 0, with T(j w) =
+  G11 + G12 K (I - G22 K)^-1 G21 computed from the plant's *numerically
+  precomputed* frequency response (cheap, accurate even when the plant is
+  stiff);
+* stability is a constraint of the NLP: A_cl' X + X A_cl + I = 0 with
+  X = L L' + eps I, so every feasible point is internally stable (a
+  frequency-only formulation can converge to an unstable loop);
+* the sample set is refined adaptively: after each IPOPT solve the closed loop
+  is evaluated on a dense grid, its local maxima are polished, and every peak
+  above the NLP's level is added; IPOPT is re-run warm-started until the
+  sampled level and the true peak agree, and finally
+  :func:`~hinf_casadi.hinf_norm` certifies the result (its peak frequency is
+  added and the NLP re-solved if they disagree).
+
+Initial points are balanced truncations of full-order central controllers at
+several levels (:mod:`._fo_init`), plus seeded random perturbations.
+
+.. warning::
+   On the paper's plant gamma is set by the actuator (~21 Hz) and the
+   virtual-structure (~42 kHz) dynamics, not by the 50-1000 Hz control band,
+   so a lower gamma is *not* a better vibration controller: always compare the
+   in-band reduction (:func:`~hinf_casadi.peak_reduction`) as well.
+
+References
+----------
+S. Boyd, L. El Ghaoui, E. Feron, V. Balakrishnan, *Linear Matrix Inequalities
+in System and Control Theory*, SIAM 1994 (bounded-real lemma, Lyapunov).
+P. Apkarian, D. Noll, "Nonsmooth H-infinity synthesis", IEEE TAC 51(1) 2006
+(fixed-order H-infinity as a nonsmooth program; frequency sampling with
+peak refinement).
+A. Waechter, L.T. Biegler, "On the implementation of an interior-point filter
+line-search algorithm for large-scale nonlinear programming", Math. Prog. 106
+(2006) (IPOPT).
+J.A.E. Andersson et al., "CasADi: a software framework for nonlinear
+optimization and optimal control", Math. Prog. Comp. 11 (2019).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import control as ct
+import numpy as np
+import scipy.linalg as sl
+
+from .. import _validate as v
+from ..design import Design
+from ..exceptions import CertificateError, ParameterError, SynthesisError
+from ..plant import GeneralizedPlant
+from ..scaling import scale_plant
+from ._fo_freq import PlantFreq, base_grid
+from ._fo_init import DEFAULT_LEVELS, balanced_truncation, full_order_controllers
+from ._fo_nlp import (
+    IPOPT_DEFAULTS,
+    IPOPT_WARM,
+    LYAP_EPS,
+    NLPKey,
+    get_nlp,
+    validate_ipopt_options,
+)
+from ._fo_param import (
+    project_poles,
+    realization,
+    structure_for,
+    theta_from_statespace,
+    theta_scale,
+)
+
+__all__ = ["FixedOrderOptions", "fixed_order_synthesis", "IPOPT_DEFAULTS"]
+
+#: IPOPT statuses accepted as a converged solve
+_OK_STATUS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class FixedOrderOptions:
+    """Validated options of :func:`fixed_order_synthesis` (all keyword-only there).
+
+    Attributes
+    ----------
+    strictly_proper : bool
+        Fix D_K = 0 (default False). On the paper's plant this costs a lot:
+        w -> z_1 has feed-through Q / m_v = 3.2e4 > gamma*, which only D_K
+        can reduce.
+    max_pole_hz : float or None
+        Upper bound on every controller pole's magnitude |p| / (2 pi), in Hz
+        (e.g. a fraction of a DSP's sample rate). ``None``: no bound.
+    starts : int
+        Number of balanced-truncation starts refined by IPOPT (the best ones by
+        their own gamma), >= 1. Default 2.
+    restarts : int
+        Additional seeded random restarts (perturbations of the best start),
+        >= 0. Default 1.
+    levels : tuple of float
+        Relative back-offs delta of the full-order controllers that are
+        truncated (gamma = (1 + delta) gamma_est).
+    init : control.StateSpace or None
+        An extra initial controller of the requested order (original units,
+        u = K y'), tried first.
+    scaling : dict or None
+        Keywords for :func:`~hinf_casadi.scale_plant` (``None``: its defaults).
+    ipopt : dict
+        IPOPT options merged onto :data:`IPOPT_DEFAULTS` (names with or without
+        the ``"ipopt."`` prefix); unknown names raise ParameterError.
+    nfreq : int
+        Number of base frequency samples (log-spaced, plus w = 0), >= 8.
+    nrefine : int
+        Number of refinement sample slots, >= 2.
+    refine_rtol : float
+        Accept when the true peak exceeds the NLP's sampled level by at most
+        this relative amount (default 1e-5).
+    max_refinements : int
+        Re-solves per start (default 12).
+    rtol : float
+        Relative accuracy of the :func:`~hinf_casadi.hinf_norm` certificate.
+    time_limit : float or None
+        Wall-time budget (s): no new start is begun after it. ``None`` (default)
+        keeps the result deterministic for a seed; a limit makes it depend on
+        the machine's speed.
+    """
+
+    strictly_proper: bool = False
+    max_pole_hz: float | None = None
+    starts: int = 2
+    restarts: int = 1
+    levels: tuple = DEFAULT_LEVELS
+    init: object = None
+    scaling: dict | None = None
+    ipopt: dict = field(default_factory=dict)
+    nfreq: int = 48
+    nrefine: int = 16
+    refine_rtol: float = 1e-5
+    max_refinements: int = 12
+    rtol: float = 1e-6
+    time_limit: float | None = None
+
+    @classmethod
+    def from_kwargs(cls, options: dict) -> FixedOrderOptions:
+        """Validate keyword options; unknown names raise ParameterError naming them."""
+        opts = dict(options)
+        method = opts.pop("method", "casadi")
+        if method not in ("auto", "casadi"):
+            raise ParameterError(f"method = {method!r}; allowed for fixed order: 'casadi' "
+                                 "(or 'auto')")
+        names = set(cls.__dataclass_fields__)
+        unknown = sorted(set(opts) - names)
+        if unknown:
+            raise ParameterError(f"unknown option(s) {unknown} for fixed-order synthesis; "
+                                 f"allowed: {sorted(names)}")
+        o = cls(**opts)
+        if not isinstance(o.strictly_proper, (bool, np.bool_)):
+            raise ParameterError(f"strictly_proper = {o.strictly_proper!r}; allowed: True/False")
+        if o.max_pole_hz is not None:
+            v.positive("max_pole_hz", o.max_pole_hz, "Hz")
+        for name, lo in (("starts", 1), ("restarts", 0), ("nfreq", 8), ("nrefine", 2),
+                         ("max_refinements", 0)):
+            val = getattr(o, name)
+            if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
+                raise ParameterError(f"{name} = {val!r}; allowed: an integer >= {lo}")
+        v.in_range("refine_rtol", o.refine_rtol, 0.0, 0.1, lo_open=True)
+        v.in_range("rtol", o.rtol, 1e-12, 0.1)
+        if o.time_limit is not None:
+            v.positive("time_limit", o.time_limit, "s")
+        try:
+            lev = tuple(float(x) for x in o.levels)
+        except TypeError:
+            raise ParameterError(f"levels = {o.levels!r}; allowed: a sequence of floats > 0") \
+                from None
+        if not lev or any(not math.isfinite(x) or x <= 0 for x in lev):
+            raise ParameterError(f"levels = {o.levels!r}; allowed: a non-empty sequence of "
+                                 "finite floats > 0")
+        if o.scaling is not None and not isinstance(o.scaling, dict):
+            raise ParameterError(f"scaling = {o.scaling!r}; allowed: None or a dict of "
+                                 "scale_plant keywords")
+        object.__setattr__(o, "levels", lev)
+        return o
+
+
+# --------------------------------------------------------------------------- numerics
+
+
+def _closed_loop_A(loop, Ak, Bk, Ck, Dk):
+    """Closed-loop A of the loop realization with u = K y (positive feedback)."""
+    A, B2, C2, D22 = loop
+    nu = B2.shape[1]
+    E = np.linalg.inv(np.eye(nu) - Dk @ D22)
+    A11 = A + B2 @ E @ Dk @ C2
+    if Ak.shape[0] == 0:
+        return A11
+    return np.block([[A11, B2 @ E @ Ck],
+                     [Bk @ (C2 + D22 @ E @ Dk @ C2), Ak + Bk @ D22 @ E @ Ck]])
+
+
+def _vech(L):
+    N = L.shape[0]
+    return np.array([L[i, j] for i in range(N) for j in range(i + 1)])
+
+
+def _lyap_start(Acl):
+    """(T, vech [L; S], stable) of the stability constraint at a start point.
+
+    X solves A' X + X A = -I; T = R^-T with X = R R' makes Y = T' X T = I,
+    so L = sqrt(1 - eps) I and S S' + eps I = T' T. For an unstable start
+    T = I, L = S = I (IPOPT then starts infeasible).
+    """
+    N = Acl.shape[0]
+    L = _vech(np.sqrt(1.0 - LYAP_EPS) * np.eye(N))
+    if N == 0:
+        return np.eye(0), np.zeros(0), True
+    if np.linalg.eigvals(Acl).real.max() < 0:
+        try:
+            X = sl.solve_continuous_lyapunov(Acl.T, -np.eye(N))
+            R = np.linalg.cholesky(0.5 * (X + X.T))
+            T = np.linalg.inv(R).T
+            S = np.linalg.cholesky(T.T @ T - LYAP_EPS * np.eye(N))
+            if np.all(np.isfinite(T)) and np.all(np.isfinite(S)):
+                return T, np.concatenate([L, _vech(S)]), True
+        except (np.linalg.LinAlgError, ValueError):
+            pass
+    return np.eye(N), np.concatenate([L, L]), False
+
+
+@dataclass
+class _Problem:
+    """Per-call data shared by every start."""
+
+    plant: GeneralizedPlant
+    scaled: GeneralizedPlant
+    scaling: object
+    pf: PlantFreq
+    order: int
+    opts: FixedOrderOptions
+    ipopt_items: tuple
+    warm_items: tuple
+    gamma_ref: float
+    base: np.ndarray
+    dense: np.ndarray
+    Gdense: tuple
+    inv_rho_value: float  # 1 / rho (scaled rad/s), 0 if no bound
+    t0: float
+    iterations: int = 0
+    solves: int = 0
+
+
+def _slot_data(prob: _Problem, freqs):
+    G = prob.pf.response(freqs)
+    g = prob.gamma_ref
+    return [(float(w), G[0][i] / g, G[1][i] / g, G[2][i], G[3][i]) for i, w in enumerate(freqs)]
+
+
+def _params(prob, nlp, scale, omegas, betas, T, freqs):
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = prob.pf.blocks
+    inv_rho = np.asarray(omegas) * prob.inv_rho_value
+    return nlp.pack_params(scale, omegas, betas, inv_rho, prob.pf.loop, D11 / prob.gamma_ref,
+                           D12 / prob.gamma_ref, D21, T, _slot_data(prob, freqs))
+
+
+def _sigma_dense(prob, st, theta, omegas, betas):
+    s = prob.pf.sigma(st, theta, omegas, betas, prob.dense, prob.Gdense)
+    return max(float(s.max()), prob.pf.sigma_inf(st, theta),
+               float(prob.pf.sigma(st, theta, omegas, betas, np.array([0.0]))[0]))
+
+
+def _start_quality(prob, st, theta, omegas, betas):
+    """(stable, dense-grid gamma) of a start."""
+    Ak, Bk, Ck, Dk = realization(st, theta, omegas, betas)
+    try:
+        Acl = _closed_loop_A(prob.pf.loop, Ak, Bk, Ck, Dk)
+        stable = bool(np.linalg.eigvals(Acl).real.max() < 0) if Acl.size else True
+    except np.linalg.LinAlgError:
+        return False, math.inf
+    return stable, _sigma_dense(prob, st, theta, omegas, betas)
+
+
+def _initial_ref_slots(prob, st, theta, omegas, betas):
+    nref = prob.opts.nrefine
+    peaks = prob.pf.local_maxima(st, theta, omegas, betas, prob.dense, prob.Gdense, top=nref)
+    freqs = [w for w, _ in peaks]
+    # fill the remaining slots with midpoints of the base grid (doubles its resolution)
+    lb = np.log(prob.base[1:])
+    mids = np.exp(0.5 * (lb[:-1] + lb[1:]))
+    if len(freqs) < nref:
+        pick = np.linspace(0, mids.size - 1, nref - len(freqs)).round().astype(int)
+        freqs += [float(mids[i]) for i in pick]
+    return freqs[:nref]
+
+
+# --------------------------------------------------------------------------- one start
+
+
+def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
+    """Run IPOPT from one start with adaptive sample refinement; return a candidate dict."""
+    opts = prob.opts
+    nslots = prob.base.size + opts.nrefine
+    n22 = prob.pf.loop[0].shape[0]
+    dims = prob.pf.dims
+    m1, p1 = dims[1], dims[3]
+    cold = get_nlp(NLPKey(st, n22, m1, p1, nslots, prob.ipopt_items, False))
+    warm = get_nlp(NLPKey(st, n22, m1, p1, nslots, prob.warm_items, True))
+    if prob.inv_rho_value > 0:
+        theta0 = project_poles(st, theta0, np.asarray(omegas) * prob.inv_rho_value)
+    ref = _initial_ref_slots(prob, st, theta0, omegas, betas)
+    freqs = list(prob.base) + ref
+    Ak, Bk, Ck, Dk = realization(st, theta0, omegas, betas)
+    Tl, Lv, _ = _lyap_start(_closed_loop_A(prob.pf.loop, Ak, Bk, Ck, Dk))
+    scale = theta_scale(st, theta0)
+    p = _params(prob, cold, scale, omegas, betas, Tl, freqs)
+    g0 = _sigma_dense(prob, st, theta0, omegas, betas)
+    t_init = (g0 / prob.gamma_ref) ** 2 * 1.001 if math.isfinite(g0) else 4.0
+    x0 = np.concatenate([theta0 / scale, Lv, [t_init]])
+    x, lam_x, lam_g, f, stats = cold.solve(x0, p)
+    prob.solves += 1
+    iters = int(stats.get("iter_count", 0))
+    status = str(stats.get("return_status", "unknown"))
+    history = []
+    nref_done = 0
+    cert = None
+    nt = st.ntheta
+    samp = cold.slices["samples"]
+    nper = cold.nper
+    while True:
+        theta = x[:nt] * scale
+        g_nlp = math.sqrt(max(f, 0.0)) * prob.gamma_ref
+        history.append({"gamma_nlp": g_nlp, "status": status, "iterations": iters})
+        if status not in _OK_STATUS:
+            break
+        peaks = prob.pf.local_maxima(st, theta, omegas, betas, prob.dense, prob.Gdense,
+                                     top=max(4, opts.nrefine // 2))
+        tol = g_nlp * (1 + opts.refine_rtol)
+        new = [w for w, s in peaks if s > tol]
+        if not new:
+            cert = _certify(prob, st, theta, omegas, betas)
+            if cert["certified"] and cert["stable"] and cert["gamma"] > tol and \
+                    math.isfinite(cert["omega_scaled"]) and cert["omega_scaled"] > 0:
+                new = [cert["omega_scaled"]]
+            else:
+                break
+        if nref_done >= opts.max_refinements:
+            if cert is None:
+                cert = _certify(prob, st, theta, omegas, betas)
+            break
+        cert = None
+        # replace the least active refinement slots by the new peaks
+        lam_s = np.abs(lam_g[samp]).reshape(nslots, nper).sum(axis=1)
+        nbase = prob.base.size
+        order = sorted(range(opts.nrefine), key=lambda i: lam_s[nbase + i])
+        new = new[:opts.nrefine]
+        for w, i in zip(new, order, strict=False):
+            freqs[nbase + i] = float(w)
+            lam_g[samp.start + (nbase + i) * nper: samp.start + (nbase + i + 1) * nper] = 0.0
+        p = _params(prob, warm, scale, omegas, betas, Tl, freqs)
+        # the old point is infeasible for the new samples only through t
+        x = x.copy()
+        x[-1] = max(x[-1], (max(s for _, s in peaks) / prob.gamma_ref) ** 2)
+        x, lam_x, lam_g, f, stats = warm.solve(x, p, lam_x, lam_g)
+        prob.solves += 1
+        nref_done += 1
+        iters += int(stats.get("iter_count", 0))
+        status = str(stats.get("return_status", "unknown"))
+    theta = x[:nt] * scale
+    if cert is None:
+        cert = _certify(prob, st, theta, omegas, betas)
+    prob.iterations += iters
+    cand = dict(cert)
+    cand.update({"theta": theta, "omegas": np.asarray(omegas), "betas": np.asarray(betas),
+                 "st": st, "gamma_nlp": math.sqrt(max(f, 0.0)) * prob.gamma_ref,
+                 "status": status, "iterations": iters, "refinements": nref_done,
+                 "start": label, "start_gamma": g0, "history": history})
+    return cand
+
+
+def _controller(prob, st, theta, omegas, betas) -> ct.StateSpace:
+    Ak, Bk, Ck, Dk = realization(st, theta, omegas, betas)
+    names_in = [prob.plant.system.output_labels[-prob.plant.nmeas + i]
+                for i in range(prob.plant.nmeas)]
+    names_out = [prob.plant.system.input_labels[-prob.plant.ncon + i]
+                 for i in range(prob.plant.ncon)]
+    Ks = ct.ss(Ak, Bk, Ck, Dk, inputs=names_in, outputs=names_out, name="K")
+    return prob.scaling.controller_to_original(Ks)
+
+
+def _certify(prob, st, theta, omegas, betas) -> dict:
+    """hinf_norm of the true closed loop (original plant) and its poles."""
+    from ..norms import hinf_norm
+
+    K = _controller(prob, st, theta, omegas, betas)
+    try:
+        cl = prob.plant.closed_loop(K)
+    except ParameterError as exc:
+        return {"K": K, "gamma": math.inf, "omega": math.nan, "omega_scaled": math.nan,
+                "poles": np.array([]), "stable": False, "certified": False,
+                "cert_message": str(exc)}
+    poles = np.linalg.eigvals(np.asarray(cl.A, dtype=float)) if cl.nstates else np.array([])
+    stable = bool(poles.size == 0 or poles.real.max() < 0)
+    try:
+        g, w = hinf_norm(cl, prob.opts.rtol)
+        certified = True
+        msg = "certified by hinf_norm"
+    except CertificateError as exc:
+        g, w, certified, msg = math.inf, math.nan, False, str(exc)
+    stable = stable and math.isfinite(g)
+    return {"K": K, "gamma": float(g), "omega": float(w),
+            "omega_scaled": float(w) / prob.scaling.time_scale if math.isfinite(w) else w,
+            "poles": poles, "stable": stable, "certified": certified, "cert_message": msg}
+
+
+# --------------------------------------------------------------------------- starts
+
+
+def _perturb(rng, theta, sigma):
+    return theta * (1.0 + sigma * rng.standard_normal(theta.size)) \
+        + 1e-3 * sigma * rng.standard_normal(theta.size)
+
+
+def _starts(prob: _Problem, seed):
+    """Candidate starts [(label, st, theta, omegas, betas, stable, gamma)], best first."""
+    k = prob.order
+    opts = prob.opts
+    gs = prob.scaled
+    ncon, nmeas = gs.ncon, gs.nmeas
+    raw = []
+    if opts.init is not None:
+        from ..lft import check_controller
+
+        K0 = opts.init if isinstance(opts.init, ct.StateSpace) else ct.ss(opts.init)
+        check_controller(prob.plant, K0)
+        if K0.nstates != k:
+            raise ParameterError(f"init has {K0.nstates} states; the requested order is {k}")
+        Ks = prob.scaling.controller_to_scaled(K0)
+        raw.append(("init", tuple(np.asarray(M, dtype=float) for M in
+                                  (Ks.A, Ks.B, Ks.C, Ks.D))))
+    fulls, g_est, note = prob.fulls
+    for i, K in enumerate(fulls):
+        bt = balanced_truncation(*K, k)
+        if bt is not None:
+            raw.append((f"truncation of full-order controller at level "
+                        f"(1 + {opts.levels[i] if i < len(opts.levels) else '?'}) gamma_est", bt))
+    rng = np.random.default_rng(seed)
+    out = []
+    for label, (A, B, C, D) in raw:
+        for _attempt in range(3):
+            try:
+                theta, om, be, st = theta_from_statespace(A, B, C, D, opts.strictly_proper)
+                if not np.all(np.isfinite(theta)):
+                    raise np.linalg.LinAlgError("non-finite coordinates")
+                break
+            except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                # repeated eigenvalues: a tiny seeded perturbation makes them distinct
+                A = A + 1e-9 * (1 + np.abs(A).max()) * rng.standard_normal(A.shape)
+        else:
+            continue
+        stable, g = _start_quality(prob, st, theta, om, be)
+        out.append((label, st, theta, om, be, stable, g))
+    if not out:
+        # no full-order controller: a zero controller with unit sections as the only start
+        st = structure_for(k, ncon, nmeas, opts.strictly_proper)
+        om = np.full(st.nsec, math.sqrt(prob.pf.wmin * prob.pf.wmax))
+        be = np.ones(st.nsec)
+        theta = np.zeros(st.ntheta)
+        i = 0
+        for s in st.sizes:
+            theta[i:i + s] = [1.0, 1.4][:s] if s == 2 else [1.0]
+            i += st.section_len(s)
+        stable, g = _start_quality(prob, st, theta, om, be)
+        out.append(("zero controller", st, theta, om, be, stable, g))
+    out.sort(key=lambda r: (not r[5], r[6]))
+    return out, rng
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None = 0,
+                          **options) -> Design:
+    """Fixed-order H-infinity controller u = K y' by a CasADi NLP solved with IPOPT.
+
+    Minimizes gamma = ||F_l(G, K)||_inf over controllers with ``order``
+    states for the generalized plant of eqs (15)-(18). The NLP (on the scaled
+    plant) has the controller's parallel-section coordinates, a Lyapunov
+    factor and the level t = gamma^2 as variables; closed-loop stability is
+    a constraint (A_cl' X + X A_cl + I = 0, X = L L' + eps I) and the
+    performance is sigma_max(T(j w_i))^2 <= t at adaptively refined sample
+    frequencies. The result is certified by :func:`~hinf_casadi.hinf_norm` on
+    the original plant; see the module docstring for the formulation and
+    references.
+
+    Parameters
+    ----------
+    plant : GeneralizedPlant
+        Generalized plant (original units), e.g. the paper's Controller 2
+        plant from :func:`~hinf_casadi.generalized_plant`.
+    order : int
+        Controller order k, 0 (static gain) <= k <= n (plant order).
+    seed : int or None
+        Seed of the random restarts (deterministic for a given seed; ``None``
+        means 0).
+    **options
+        Keyword options of :class:`FixedOrderOptions`: ``strictly_proper``,
+        ``max_pole_hz``, ``starts``, ``restarts``, ``levels``, ``init``,
+        ``scaling``, ``ipopt`` (dict merged onto :data:`IPOPT_DEFAULTS`),
+        ``nfreq``, ``nrefine``, ``refine_rtol``, ``max_refinements``, ``rtol``,
+        ``time_limit``; ``method`` may be ``"casadi"`` or ``"auto"``.
+
+    Returns
+    -------
+    Design
+        ``method="casadi"``; ``gamma`` certified by ``hinf_norm``;
+        ``gamma_bound`` the NLP's sampled level (a lower bound of gamma that
+        agrees with it within ``refine_rtol`` when the refinement converged);
+        ``solver_status`` IPOPT's return status; ``iterations`` the total IPOPT
+        iterations of all starts; ``settings`` the options, the scaling, every
+        start with its initial and final gamma.
+
+    Raises
+    ------
+    ParameterError
+        Bad order, unknown option or IPOPT option, bad option value.
+    SynthesisError
+        No start gives a certified, stable closed loop with IPOPT converged
+        (e.g. no static gain stabilizes the plant, or a mode that no controller
+        can move is unstable). ``.status`` is IPOPT's return status (or the
+        reason), ``.best`` the best stable certified :class:`Design` found, if
+        any.
+
+    Notes
+    -----
+    gamma on the paper's plant is set by the actuator (~21 Hz) and virtual
+    structure (~42 kHz) dynamics, not by the 50-1000 Hz band: compare designs
+    also by :func:`~hinf_casadi.peak_reduction`.
+
+    Examples
+    --------
+    >>> import hinf_casadi as hc
+    >>> plant = hc.reference_plant("ncf_unstable")
+    >>> d = hc.synthesize(plant, order=0)
+    >>> round(d.gamma, 4), d.stable, d.order
+    (2.6131, True, 0)
+    """
+    t0 = time.perf_counter()
+    if not isinstance(plant, GeneralizedPlant):
+        raise TypeError(f"plant must be a GeneralizedPlant, got {type(plant).__name__}")
+    n = plant.nstates
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not \
+            0 <= int(order) <= n:
+        raise ParameterError(f"order = {order!r}; allowed: an integer in [0, {n}] "
+                             "(the plant order)")
+    order = int(order)
+    if seed is None:
+        seed = 0
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed = {seed!r}; allowed: an integer >= 0 or None")
+    opts = FixedOrderOptions.from_kwargs(options)
+    ipopt_items = validate_ipopt_options(opts.ipopt)
+    warm = dict(IPOPT_WARM)
+    warm.update(dict(ipopt_items))
+    warm_items = tuple(sorted(warm.items()))
+    gs, sc = scale_plant(plant, **(opts.scaling or {}))
+    pf = PlantFreq.from_plant(gs)
+    A = pf.blocks[0]
+    scale_a = max(1.0, float(np.abs(A).max()) if A.size else 1.0)
+    bad = [lam for lam in pf.fixed_modes if lam.real >= -1e-12 * max(1.0, abs(lam))]
+    if bad:
+        raise SynthesisError(
+            f"mode(s) {[complex(b * sc.time_scale) for b in bad]} rad/s are not in the loop "
+            "u -> y' (uncontrollable or unobservable) and not stable: no controller of any "
+            "order stabilizes the plant", status="unstabilizable")
+    fulls = full_order_controllers(gs, opts.levels)
+    # gamma_ref: the full-order estimate (the NLP's t is then ~1 at the optimum)
+    g_est = fulls[1]
+    nfreq = opts.nfreq
+    wlo, whi = pf.wmin, pf.wmax
+    base = base_grid(wlo, whi, nfreq)
+    # the plant's own resonances are sharp: sample them
+    lam = np.linalg.eigvals(A) if A.size else np.array([])
+    res = sorted({round(float(abs(x)), 12) for x in lam if abs(x) > 1e-12 * scale_a})
+    base = np.unique(np.concatenate([base, np.asarray(res, dtype=float)]))
+    dense = np.logspace(math.log10(wlo) - 3, math.log10(whi) + 3, 1500)
+    prob = _Problem(plant, gs, sc, pf, order, opts, ipopt_items, warm_items,
+                    float(g_est) if math.isfinite(g_est) else 1.0, base, dense,
+                    pf.response(dense),
+                    (0.0 if opts.max_pole_hz is None else
+                     sc.time_scale / (2 * math.pi * opts.max_pole_hz)), t0)
+    prob.fulls = fulls
+    starts, rng = _starts(prob, seed)
+    if not math.isfinite(g_est):
+        finite = [s[6] for s in starts if math.isfinite(s[6])]
+        prob.gamma_ref = min(finite) if finite else 1.0
+    cands = []
+    plan = [(s[0], s[1], s[2], s[3], s[4]) for s in starts[:opts.starts]]
+    best_start = starts[0]
+    for r in range(opts.restarts):
+        sigma = 0.1 * (r + 1)
+        plan.append((f"random restart {r + 1} (sigma = {sigma:g}) of: {best_start[0]}",
+                     best_start[1], _perturb(rng, best_start[2], sigma), best_start[3],
+                     best_start[4]))
+    for label, st, theta, om, be in plan:
+        if opts.time_limit is not None and cands and \
+                time.perf_counter() - t0 > opts.time_limit:
+            break
+        cands.append(_solve_start(prob, st, theta, om, be, label))
+    ok = [c for c in cands if c["stable"] and c["certified"] and c["status"] in _OK_STATUS]
+    good = [c for c in cands if c["stable"] and c["certified"]]
+    settings = {
+        "options": {k: val for k, val in asdict(opts).items() if k != "init"},
+        "init_given": opts.init is not None,
+        "ipopt": dict(ipopt_items),
+        "scaling": {"time_scale": sc.time_scale, "u_scale": sc.u_scale.tolist(),
+                    "y_scale": sc.y_scale.tolist()},
+        "parametrization": "parallel normalized second-order sections (see _fo_param)",
+        "full_order": {"gamma_est": g_est, "note": fulls[2], "count": len(fulls[0])},
+        "nsamples": int(base.size + opts.nrefine),
+        "solves": prob.solves,
+        "starts": [{"start": c["start"], "start_gamma": c["start_gamma"],
+                    "gamma_nlp": c["gamma_nlp"], "gamma": c["gamma"], "stable": c["stable"],
+                    "certified": c["certified"], "status": c["status"],
+                    "iterations": c["iterations"], "refinements": c["refinements"]}
+                   for c in cands],
+    }
+
+    def design(c):
+        return Design(controller=c["K"], gamma=c["gamma"], gamma_bound=c["gamma_nlp"],
+                      peak_frequency_hz=c["omega"] / (2 * math.pi), closed_loop_poles=c["poles"],
+                      stable=c["stable"], method="casadi", order=order,
+                      solver_status=c["status"], iterations=prob.iterations,
+                      wall_time=time.perf_counter() - t0, seed=int(seed), plant=plant,
+                      settings=dict(settings, chosen=c["start"]))
+
+    if not ok:
+        best = design(min(good, key=lambda c: c["gamma"])) if good else None
+        statuses = sorted({c["status"] for c in cands})
+        status = statuses[0] if len(statuses) == 1 else ", ".join(statuses)
+        why = "; ".join(f"{c['start']}: IPOPT {c['status']}, gamma = {c['gamma']:.6g}, "
+                        f"{'stable' if c['stable'] else 'unstable'}, {c['cert_message']}"
+                        for c in cands)
+        raise SynthesisError(f"fixed-order synthesis (order {order}) found no certified "
+                             f"stabilizing controller with IPOPT converged: {why}",
+                             status=status, best=best)
+    return design(min(ok, key=lambda c: c["gamma"]))
