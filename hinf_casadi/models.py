@@ -37,6 +37,13 @@ __all__ = [
 MIN_SEPARATION = 10.0
 
 
+def _validate_msd(obj, label: str) -> None:
+    """Validate and coerce the mass/stiffness/damping fields of a frozen dataclass."""
+    object.__setattr__(obj, "mass", v.positive(f"{label} mass", obj.mass, "kg"))
+    object.__setattr__(obj, "stiffness", v.positive(f"{label} stiffness", obj.stiffness, "N/m"))
+    object.__setattr__(obj, "damping", v.nonnegative(f"{label} damping", obj.damping, "N s/m"))
+
+
 @dataclass(frozen=True)
 class ProofMassActuator:
     """Proof-mass actuator modelled as an SDOF system (paper Section 2.1, Table 1).
@@ -56,13 +63,7 @@ class ProofMassActuator:
     damping: float
 
     def __post_init__(self):
-        object.__setattr__(self, "mass", v.positive("actuator mass", self.mass, "kg"))
-        object.__setattr__(
-            self, "stiffness", v.positive("actuator stiffness", self.stiffness, "N/m")
-        )
-        object.__setattr__(
-            self, "damping", v.nonnegative("actuator damping", self.damping, "N s/m")
-        )
+        _validate_msd(self, "actuator")
 
     @classmethod
     def paper(cls) -> ProofMassActuator:
@@ -106,17 +107,7 @@ class VirtualStructure:
     damping: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "mass", v.positive("virtual structure mass", self.mass, "kg"))
-        object.__setattr__(
-            self,
-            "stiffness",
-            v.positive("virtual structure stiffness", self.stiffness, "N/m"),
-        )
-        object.__setattr__(
-            self,
-            "damping",
-            v.nonnegative("virtual structure damping", self.damping, "N s/m"),
-        )
+        _validate_msd(self, "virtual structure")
 
     @classmethod
     def paper(cls) -> VirtualStructure:
@@ -139,13 +130,7 @@ class SDOFStructure:
     damping: float
 
     def __post_init__(self):
-        object.__setattr__(self, "mass", v.positive("structure mass", self.mass, "kg"))
-        object.__setattr__(
-            self, "stiffness", v.positive("structure stiffness", self.stiffness, "N/m")
-        )
-        object.__setattr__(
-            self, "damping", v.nonnegative("structure damping", self.damping, "N s/m")
-        )
+        _validate_msd(self, "structure")
 
     @classmethod
     def paper(cls) -> SDOFStructure:
