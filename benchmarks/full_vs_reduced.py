@@ -734,6 +734,10 @@ def plot(result, path: Path) -> None:
                if e["label"] == tag]
         if not pts:
             continue
+        # one point per listed order, nan where this series has none (breaks the line)
+        have = {k: e for k, e in pts}
+        blank = {"gamma_ratio": None, "nominal_reduction_db": None, "worst_reduction_db": None}
+        pts = [(r["order"], have.get(r["order"], blank)) for r in result["rows"]]
         ks = [k for k, _ in pts]
         ax_g.plot(ks, [e["gamma_ratio"] - 1.0 if e["gamma_ratio"] else np.nan
                        for _, e in pts], sty + "-", color=col, label=lab)
