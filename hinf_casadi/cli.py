@@ -808,12 +808,17 @@ def main(argv=None) -> int:
             raise
         return _fail(1, f"unexpected {type(exc).__name__}: {exc} (run with --debug for the "
                         "traceback)", args.json, type(exc).__name__, args.command)
-    if args.json:
-        payload = {"command": args.command, "ok": code == 0, "exit_code": code,
-                   **_jsonable(payload)}
-        print(json.dumps(payload, indent=2, allow_nan=False))
-    elif text:
-        print(text)
+    try:
+        if args.json:
+            payload = {"command": args.command, "ok": code == 0, "exit_code": code,
+                       **_jsonable(payload)}
+            print(json.dumps(payload, indent=2, allow_nan=False))
+        elif text:
+            print(text)
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. piped into `head`: the reader left, not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
     return code
 
 
