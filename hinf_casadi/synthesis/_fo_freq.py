@@ -56,27 +56,19 @@ class PlantFreq:
 
     @classmethod
     def from_plant(cls, scaled_plant) -> PlantFreq:
-        import control as ct
-
         blocks = scaled_plant.blocks()
         A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
         n = A.shape[0]
-        if n:
-            g22 = ct.ss(A, B2, C2, D22)
-            try:
-                m = ct.minreal(g22, tol=1e-10 * max(1.0, np.abs(A).max()), verbose=False)
-                loop = tuple(np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
-            except Exception:  # noqa: BLE001 -- fall back to the full realization
-                loop = (A, B2, C2, D22)
-            lam = np.linalg.eigvals(A)
-            lam_loop = np.linalg.eigvals(loop[0]) if loop[0].size else np.array([])
-            fixed = _multiset_difference(lam, lam_loop)
-            mags = np.abs(lam)
-            mags = mags[mags > 1e-12 * max(1.0, mags.max(initial=0.0))]
-        else:
-            loop = (A, B2, C2, D22)
-            fixed = np.array([])
-            mags = np.array([])
+        R, O = _structural_sets(A, B2, C2)
+        loop_idx = [i for i in range(n) if R[i] and O[i]]
+        not_r = [i for i in range(n) if not R[i]]
+        r_not_o = [i for i in range(n) if R[i] and not O[i]]
+        loop = (A[np.ix_(loop_idx, loop_idx)], B2[loop_idx], C2[:, loop_idx], D22)
+        fixed = np.concatenate([np.linalg.eigvals(A[np.ix_(ix, ix)]) if ix else np.zeros(0)
+                                for ix in (not_r, r_not_o)])
+        lam = np.linalg.eigvals(A) if n else np.array([])
+        mags = np.abs(lam)
+        mags = mags[mags > 1e-12 * max(1.0, mags.max(initial=0.0))]
         if mags.size:
             wmin, wmax = float(mags.min()), float(mags.max())
         else:
@@ -174,17 +166,26 @@ class PlantFreq:
         return out
 
 
-def _multiset_difference(lam, sub, rtol=1e-6):
-    """Elements of ``lam`` not matched (within rtol) by an element of ``sub``."""
-    lam = list(lam)
-    for z in sub:
-        if not lam:
+def _structural_sets(A, B2, C2):
+    """Boolean masks (reachable from u, observable by y') from the sparsity pattern.
+
+    A state is structurally reachable if a path of nonzero entries leads from
+    a control input to it, observable if one leads from it to a measurement.
+    The sets are exact (no rank tolerance): the states outside both are modes
+    that no controller can move (e.g. the weights W_1, W_2 of eqs (16)-(17),
+    which only feed the performance outputs z_e).
+    """
+    n = A.shape[0]
+    adj = A != 0
+    R = np.any(B2 != 0, axis=1)
+    O = np.any(C2 != 0, axis=0)
+    for _ in range(n):
+        R_new = R | np.any(adj[:, R], axis=1)      # j reachable and A[i, j] != 0 -> i
+        O_new = O | np.any(adj[O, :], axis=0)      # i observable and A[i, j] != 0 -> j
+        if np.array_equal(R_new, R) and np.array_equal(O_new, O):
             break
-        d = [abs(x - z) for x in lam]
-        j = int(np.argmin(d))
-        if d[j] <= rtol * max(1.0, abs(z)):
-            lam.pop(j)
-    return np.array(lam)
+        R, O = R_new, O_new
+    return R, O
 
 
 def base_grid(wmin: float, wmax: float, npts: int, decades_out: float = 1.5) -> np.ndarray:

@@ -1,25 +1,37 @@
-"""The fixed-order H-infinity NLP in CasADi (SX, exact derivatives) solved by IPOPT.
+"""The fixed-order H-infinity NLP in CasADi (exact derivatives) solved by IPOPT.
 
-Decision variables: controller coordinates theta (:mod:`._fo_param`), the
-lower-triangular factor L of a Lyapunov matrix, and the level t = gamma^2 /
-gamma_ref^2. Problem::
+Decision variables: the scaled controller coordinates theta_h
+(:mod:`._fo_param`; theta = scale * theta_h) and the level
+t = gamma^2 / gamma_ref^2. Problem::
 
-    minimize    t
-    subject to  A_cl(theta)' X + X A_cl(theta) + I = 0,   X = L L' + eps I   (stability)
-                t I - T^(j w_i)^H T^(j w_i)  >= 0   for every sample w_i    (performance)
-                t I - T^(inf)' T^(inf)         >= 0
-                Jury inequalities on each section (optional pole bound)
+    minimize    t + rho |theta_h - theta_h,c|^2                    (rho: 1e-5 ... 1e-1)
+    subject to  t I - T^(j w_i)^H T^(j w_i) >= 0   for every sample w_i   (performance)
+                t I - T^(inf)' T^(inf)       >= 0
+                alpha(theta) = max_i Re l_i(A_cl) + 1e-7 |l_i| <= 0       (stability)
+                Jury inequalities of every section (optional pole bound)
 
-where A_cl is the closed loop of the loop realization of G22 with K and
-T^ = T / gamma_ref. A Lyapunov equation with a positive semidefinite solution
-for the right-hand side -I forces A_cl to be Hurwitz (if X v = 0 then
-v^H (A'X + XA) v = 0 != -|v|^2), so *every feasible point is internally
-stable*; near the stability boundary X grows without bound, which keeps the
-iterates away from it. The matrix inequalities on the samples are written
-through *all* principal minors of the small Hermitian matrix (min(m1, p1)
-square), an exact, smooth description of positive semidefiniteness.
+T^ = T / gamma_ref, T = G11 + G12 K (I - G22 K)^-1 G21 from the plant's
+precomputed frequency response. Each matrix inequality is written through
+*all* principal minors of the small Hermitian matrix (min(m1, p1) square): an
+exact, smooth description of positive semidefiniteness (leading minors alone
+admit spurious points). The per-sample function is one SX function mapped over
+the samples, so the solver is built once per structure.
 
-All plant data enter as NLP parameters, so one compiled solver serves every
+**Stability inside the problem.** alpha is evaluated exactly at every IPOPT
+iterate by a CasADi callback (LAPACK eigenvalues of the closed-loop A of the
+loop realization; gradient from left/right eigenvectors). Outside the stable
+domain the callback returns NaN, which IPOPT treats as an evaluation error
+and answers by cutting the step back: from a stable start *no iterate is ever
+unstable*. (A frequency-sampled problem alone has unstable minimizers: the
+sampled response of an unstable loop can be smaller; ``tests`` show one.) The
+bounded-real-lemma alternative with factored Lyapunov and slack matrices
+(X = L L' + eps I, -M = S S' + eps I) was implemented first and dropped: on the
+paper's plant (loop poles from 0.02 to 800 rad/s scaled, an actuator mode with
+2 % damping) its Jacobians were 1e3 times larger than the performance rows,
+IPOPT needed hundreds of iterations or failed, and each iteration of an
+order-8 design cost 30 ms.
+
+All plant data are NLP parameters, so one compiled solver serves every
 restart, every refinement of the sample set and every plant of the same
 dimensions (module-level cache).
 """
@@ -35,30 +47,25 @@ import numpy as np
 
 from ._fo_param import SectionStructure, freq_response, pole_constraints, realization
 
-__all__ = ["NLPKey", "FixedOrderNLP", "get_nlp", "validate_ipopt_options", "IPOPT_DEFAULTS"]
+__all__ = ["NLPKey", "FixedOrderNLP", "get_nlp", "validate_ipopt_options", "IPOPT_DEFAULTS",
+           "EPS_REL"]
 
 #: IPOPT options used unless overridden (``ipopt`` option of fixed_order_synthesis).
 IPOPT_DEFAULTS = {
     "print_level": 0,
     "sb": "yes",
-    "tol": 1e-10,
-    "acceptable_tol": 1e-7,
-    "acceptable_iter": 5,
-    "max_iter": 400,
-    "mu_strategy": "adaptive",
+    "tol": 1e-9,
+    "acceptable_tol": 1e-6,
+    "acceptable_iter": 4,
+    "acceptable_obj_change_tol": 1e-10,
+    "max_iter": 300,
+    "mu_strategy": "monotone",
+    "mu_init": 1e-3,
     "nlp_scaling_method": "gradient-based",
     "bound_relax_factor": 0.0,
 }
-#: IPOPT options of the warm-started re-solves after a refinement of the samples.
-IPOPT_WARM = {
-    "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-9,
-    "warm_start_mult_bound_push": 1e-9,
-    "warm_start_slack_bound_push": 1e-9,
-    "mu_init": 1e-6,
-}
-
-LYAP_EPS = 1e-8
+#: relative damping demanded of every closed-loop pole: Re p <= -EPS_REL |p|
+EPS_REL = 1e-7
 _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 24
 _VALIDATED: set = set()
@@ -74,11 +81,6 @@ class NLPKey:
     p1: int
     nslots: int
     ipopt: tuple
-    warm: bool
-
-
-def _vech_index(N):
-    return [(i, j) for i in range(N) for j in range(i + 1)]
 
 
 def _cdet(re, im, idx):
@@ -131,6 +133,87 @@ def _inv_real(M):
     return ca.inv(M)
 
 
+class _SpectralAbscissa(ca.Callback):
+    """CasADi callback: alpha(theta_h, q) = max_i (Re l_i + EPS_REL |l_i|) / w_ref.
+
+    l_i are the eigenvalues of the closed-loop A (loop realization with K),
+    computed by LAPACK at every call. The Jacobian comes from the left and
+    right eigenvectors of the maximizing eigenvalue (d l = w^H dA v / w^H v);
+    its own derivative is reported as zero (the constraint is inactive at a
+    strictly stable optimum, where its multiplier vanishes).
+    """
+
+    def __init__(self, name, fA, fJ, nt, nq, w_ref=1.0, jac=False):
+        ca.Callback.__init__(self)
+        self.fA, self.fJ, self.nt, self.nq, self.w_ref, self.jac = fA, fJ, nt, nq, w_ref, jac
+        self._refs = []
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 3 if self.jac else 2
+
+    def get_n_out(self):
+        return 2 if self.jac else 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense([self.nt, self.nq, 1][i], 1)
+
+    def get_sparsity_out(self, i):
+        if not self.jac:
+            return ca.Sparsity.dense(1, 1)
+        return ca.Sparsity.dense(1, self.nt if i == 0 else self.nq)
+
+    def _eig(self, th, q):
+        A = np.asarray(self.fA(th, q), dtype=float)
+        lam, V = np.linalg.eig(A)
+        c = lam.real + EPS_REL * np.abs(lam)
+        i = int(np.argmax(c))
+        return A, lam, V, i, float(c[i])
+
+    def eval(self, arg):
+        th, q = arg[0], arg[1]
+        A, lam, V, i, c = self._eig(th, q)
+        if c >= 0 or not np.isfinite(c):
+            # outside the domain: IPOPT treats NaN as an evaluation error and cuts the step
+            # back, so no iterate after a stable start is ever unstable
+            if not self.jac:
+                return [np.nan]
+            return [np.full((1, self.nt), np.nan), np.zeros((1, self.nq))]
+        if not self.jac:
+            return [c / self.w_ref]
+        try:
+            w = np.linalg.solve(V.T, np.eye(V.shape[0])[:, i])  # row i of V^-1
+        except np.linalg.LinAlgError:
+            return [np.zeros((1, self.nt)), np.zeros((1, self.nq))]
+        J = np.asarray(self.fJ(th, q), dtype=float)             # d vec(A) / d theta_h
+        # d l / d theta_k = w^T (dA_k) v with vec column-major: dA_k[r, c] = J[c * n + r, k]
+        outer = np.outer(w, V[:, i])                            # (r, c) -> w_r v_c
+        dl = outer.reshape(-1, order="F") @ J
+        li = lam[i]
+        dc = dl.real + EPS_REL * (np.conj(li) * dl).real / max(abs(li), 1e-300)
+        return [dc.reshape(1, -1) / self.w_ref, np.zeros((1, self.nq))]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        if not self.jac:
+            cb = _SpectralAbscissa(name, self.fA, self.fJ, self.nt, self.nq, self.w_ref, True)
+            self._refs.append(cb)
+            return cb
+        ins = []
+        for i, nm in enumerate(inames):
+            sp = self.sparsity_in(i) if i < self.get_n_in() else \
+                self.sparsity_out(i - self.get_n_in())
+            ins.append(ca.MX.sym(nm, sp))
+        outs = []
+        for o in range(self.get_n_out()):
+            for i in range(self.get_n_in()):
+                outs.append(ca.MX.zeros(self.sparsity_out(o).numel(),
+                                        self.sparsity_in(i).numel()))
+        return ca.Function(name, ins, outs, inames, onames)
+
+
 class FixedOrderNLP:
     """A compiled CasADi/IPOPT solver for one :class:`NLPKey` (see module docstring).
 
@@ -146,7 +229,6 @@ class FixedOrderNLP:
         ns = st.nsec
         N = n22 + k
         self.N = N
-        self.nL = N * (N + 1) // 2
         self.m = min(m1, p1)
         self.use_ttH = p1 < m1  # t I - T T^H (p1 x p1) when it is the smaller one
         SX = ca.SX
@@ -189,20 +271,15 @@ class FixedOrderNLP:
         pD11 = SX.sym("D11n", p1, m1)
         pD12 = SX.sym("D12n", p1, nu)
         pD21 = SX.sym("D21", ny, m1)
-        _, _, _, Dk = realization(st, theta, wl, bl, zeros=SX.zeros)
+        Ak, Bk, Ck, Dk = realization(st, theta, wl, bl, zeros=SX.zeros)
         Einf = _inv_real(SX.eye(ny) - pD22 @ Dk)
         Tinf = pD11 + pD12 @ Dk @ Einf @ pD21
         f_inf = ca.Function("inf_minors", [th, ts, pS, pw, pb, pD11, pD12, pD21, pD22],
                             [ca.vertcat(*self._minors((Tinf, SX.zeros(p1, m1)), ts))])
-        # stability
+        # closed-loop A of the loop realization (for the stability callback)
         pA = SX.sym("A22", n22, n22)
         pB = SX.sym("B22", n22, nu)
         pC = SX.sym("C22", ny, n22)
-        pT = SX.sym("Tlyap", N, N)
-        pTi = SX.sym("Tlyap_inv", N, N)
-        Lv = SX.sym("L", self.nL)
-        Sv = SX.sym("S", self.nL)
-        Ak, Bk, Ck, Dk = realization(st, theta, wl, bl, zeros=SX.zeros)
         E = _inv_real(SX.eye(nu) - Dk @ pD22)
         A11 = pA + pB @ E @ Dk @ pC
         if k:
@@ -212,19 +289,12 @@ class FixedOrderNLP:
             Acl = ca.vertcat(ca.horzcat(A11, A12), ca.horzcat(A21, A22))
         else:
             Acl = A11
-        L = SX.zeros(N, N)
-        S = SX.zeros(N, N)
-        for r, (i, j) in enumerate(_vech_index(N)):
-            L[i, j] = Lv[r]
-            S[i, j] = Sv[r]
-        # Lyapunov inequality A_cl' X + X A_cl < 0, X > 0, in the coordinates x = T x^ fixed
-        # at the start point (where Y = T' X T = I):
-        #   A^' Y + Y A^ + S S' + eps I = 0,  A^ = T^-1 A_cl T,  Y = L L' + eps I.
-        Y = L @ L.T + LYAP_EPS * SX.eye(N)
-        Ah = pTi @ Acl @ pT
-        R = Ah.T @ Y + Y @ Ah + S @ S.T + LYAP_EPS * SX.eye(N)
-        f_lyap = ca.Function("lyap", [th, Lv, Sv, pS, pw, pb, pA, pB, pC, pD22, pT, pTi],
-                             [ca.vertcat(*[R[i, j] for (i, j) in _vech_index(N)])])
+        q = ca.vertcat(pS, pw, pb, ca.vec(pA), ca.vec(pB), ca.vec(pC), ca.vec(pD22))
+        self.nq = q.shape[0]
+        fA = ca.Function("Acl", [th, q], [Acl])
+        fJ = ca.Function("dAcl", [th, q], [ca.jacobian(ca.vec(Acl), th)])
+        self._stab = _SpectralAbscissa("spectral_abscissa", fA, fJ, nt, self.nq)
+        self.f_acl = fA
         # pole bound
         pr = SX.sym("invrho_sec", ns)
         pc = pole_constraints(st, theta, [pr[j] for j in range(ns)])
@@ -232,28 +302,22 @@ class FixedOrderNLP:
                                                       if pc else SX.zeros(0, 1)])
         # ---------------------------------------------------------------- MX problem
         MX = ca.MX
-        self.sizes_p = [("scale", nt), ("omega", ns), ("beta", ns), ("invrho", ns),
+        self.sizes_p = [("scale", nt), ("omega", ns), ("beta", ns),
                         ("A22", n22 * n22), ("B22", n22 * nu), ("C22", ny * n22),
-                        ("D22", ny * nu), ("D11n", p1 * m1), ("D12n", p1 * nu),
-                        ("D21", ny * m1), ("T", N * N), ("Ti", N * N),
-                        ("slots", nsp * key.nslots)]
+                        ("D22", ny * nu), ("invrho", ns), ("D11n", p1 * m1),
+                        ("D12n", p1 * nu), ("D21", ny * m1), ("slots", nsp * key.nslots),
+                        ("center", nt), ("prox", 1), ("stab_margin", 1)]
         self.np = sum(n for _, n in self.sizes_p)
-        x = MX.sym("x", nt + 2 * self.nL + 1)
+        x = MX.sym("x", nt + 1)
         p = MX.sym("p", self.np)
-        parts = {}
+        P = {}
         o = 0
         for name, n in self.sizes_p:
-            parts[name] = p[o:o + n]
+            P[name] = p[o:o + n]
             o += n
         xth = x[:nt]
-        xL = x[nt:nt + self.nL]
-        xS = x[nt + self.nL:nt + 2 * self.nL]
         xt = x[-1]
-        P = parts
-        g_lyap = f_lyap(xth, xL, xS, P["scale"], P["omega"], P["beta"],
-                        ca.reshape(P["A22"], n22, n22), ca.reshape(P["B22"], n22, nu),
-                        ca.reshape(P["C22"], ny, n22), ca.reshape(P["D22"], ny, nu),
-                        ca.reshape(P["T"], N, N), ca.reshape(P["Ti"], N, N))
+        g_stab = self._stab(xth, p[:self.nq]) - P["stab_margin"]
         F = f_slot.map(key.nslots, "serial")
         g_slots = F(xth, xt, P["scale"], P["omega"], P["beta"],
                     ca.reshape(P["slots"], nsp, key.nslots))
@@ -261,23 +325,26 @@ class FixedOrderNLP:
                       ca.reshape(P["D11n"], p1, m1), ca.reshape(P["D12n"], p1, nu),
                       ca.reshape(P["D21"], ny, m1), ca.reshape(P["D22"], ny, nu))
         g_pole = f_pole(xth, P["scale"], P["invrho"])
-        g = ca.vertcat(g_lyap, ca.vec(g_slots), g_inf, g_pole)
+        g = ca.vertcat(g_stab, ca.vec(g_slots), g_inf, g_pole)
         n_s = self.nper * key.nslots
         n_inf = f_inf.size1_out(0)
-        self.slices = {"lyap": slice(0, self.nL),
-                       "samples": slice(self.nL, self.nL + n_s),
-                       "inf": slice(self.nL + n_s, self.nL + n_s + n_inf),
-                       "poles": slice(self.nL + n_s + n_inf, g.shape[0])}
-        self.lbg = np.concatenate([np.zeros(self.nL), np.zeros(n_s + n_inf),
+        self.slices = {"stab": slice(0, 1),
+                       "samples": slice(1, 1 + n_s),
+                       "inf": slice(1 + n_s, 1 + n_s + n_inf),
+                       "poles": slice(1 + n_s + n_inf, g.shape[0])}
+        self.lbg = np.concatenate([[-np.inf], np.zeros(n_s + n_inf),
                                    [lo for _, lo, _ in pc]]).astype(float)
-        self.ubg = np.concatenate([np.zeros(self.nL), np.full(n_s + n_inf, np.inf),
+        self.ubg = np.concatenate([[0.0], np.full(n_s + n_inf, np.inf),
                                    [hi for _, _, hi in pc]]).astype(float)
         self.nx = x.shape[0]
         self.ntheta = nt
-        opts = {"print_time": False, "error_on_fail": False}
+        opts = {"print_time": False, "error_on_fail": False, "show_eval_warnings": False}
         for kk, vv in key.ipopt:
             opts["ipopt." + kk] = vv
-        self.solver = ca.nlpsol("fixed_order_hinf", "ipopt", {"x": x, "f": xt, "g": g, "p": p},
+        # proximal term: pole-zero pairs and redundant sections have flat directions; a
+        # small pull towards the centre makes the Hessian regular (the caller re-centres)
+        f = xt + P["prox"][0] * ca.sumsqr(xth - P["center"])
+        self.solver = ca.nlpsol("fixed_order_hinf", "ipopt", {"x": x, "f": f, "g": g, "p": p},
                                 opts)
         self.lbx = -np.inf * np.ones(self.nx)
         self.ubx = np.inf * np.ones(self.nx)
@@ -299,25 +366,50 @@ class FixedOrderNLP:
         return psd_minors(Hr, Hi, m)
 
     # ----------------------------------------------------------------- helpers
-    def pack_params(self, scale, omegas, betas, inv_rho, loop, D11n, D12n, D21, T, slots):
-        """Parameter vector: section data, loop realization, feed-throughs, samples.
+    def spectral(self, theta_h, p):
+        """(alpha, d alpha / d theta_h) of the spectral-abscissa constraint (numpy)."""
+        q = np.asarray(p, dtype=float)[:self.nq]
+        cb = self._stab
+        A, lam, V, i, c = cb._eig(theta_h, q)
+        jac = _SpectralAbscissa.__new__(_SpectralAbscissa)
+        jac.__dict__.update(cb.__dict__)
+        jac.jac = True
+        try:
+            w = np.linalg.solve(V.T, np.eye(V.shape[0])[:, i])
+        except np.linalg.LinAlgError:
+            return c, np.zeros(self.ntheta)
+        J = np.asarray(cb.fJ(theta_h, q), dtype=float)
+        dl = np.outer(w, V[:, i]).reshape(-1, order="F") @ J
+        li = lam[i]
+        dc = dl.real + EPS_REL * (np.conj(li) * dl).real / max(abs(li), 1e-300)
+        return c, dc
+
+    def pack_params(self, scale, omegas, betas, inv_rho, loop, D11n, D12n, D21, slots,
+                    center, prox, stab_margin):
+        """Parameter vector (order of :attr:`sizes_p`).
 
         ``slots`` is a list of (w, G11n, G12n, G21, G22) with complex arrays
-        (G11 and G12 already divided by gamma_ref).
+        (G11 and G12 already divided by gamma_ref); ``stab_margin`` is the
+        (negative) bound on the spectral abscissa.
         """
         A22, B22, C22, D22 = loop
-        vec = [np.asarray(scale, float), np.asarray(omegas, float), np.asarray(betas, float),
-               np.asarray(inv_rho, float)]
-        for M in (A22, B22, C22, D22, D11n, D12n, D21, T, np.linalg.inv(T)):
+        vec = [np.asarray(scale, float), np.asarray(omegas, float), np.asarray(betas, float)]
+        for M in (A22, B22, C22, D22):
             vec.append(np.asarray(M, dtype=float).reshape(-1, order="F"))
+        vec.append(np.asarray(inv_rho, float))
+        for M in (D11n, D12n, D21):
+            vec.append(np.asarray(M, dtype=float).reshape(-1, order="F"))
+        if len(slots) != self.key.nslots:
+            raise RuntimeError(f"{len(slots)} samples given; the NLP has {self.key.nslots}")
         for w, *G in slots:
             vec.append(np.array([w], dtype=float))
             for M in G:
                 M = np.asarray(M)
                 vec.append(M.real.reshape(-1, order="F"))
                 vec.append(M.imag.reshape(-1, order="F"))
-        if len(slots) != self.key.nslots:
-            raise RuntimeError(f"{len(slots)} samples given; the NLP has {self.key.nslots}")
+        vec.append(np.asarray(center, dtype=float))
+        vec.append(np.array([prox], dtype=float))
+        vec.append(np.array([stab_margin], dtype=float))
         p = np.concatenate(vec)
         if p.size != self.np:
             raise RuntimeError(f"parameter vector has {p.size} entries; the NLP needs {self.np}")
@@ -335,12 +427,6 @@ class FixedOrderNLP:
         stats = self.solver.stats()
         return (np.asarray(r["x"]).ravel(), np.asarray(r["lam_x"]).ravel(),
                 np.asarray(r["lam_g"]).ravel(), float(r["f"]), stats)
-
-    def constraint_values(self, x, p):
-        """g(x, p) (for diagnostics and tests)."""
-        if not hasattr(self, "_gfun"):
-            self._gfun = self.solver.get_function("nlp_g")
-        return np.asarray(self._gfun(x, p)).ravel()
 
 
 def get_nlp(key: NLPKey) -> FixedOrderNLP:

@@ -401,6 +401,8 @@ def theta_scale(st: SectionStructure, theta) -> np.ndarray:
         seg = theta[a:b]
         if kind == "a":
             out[a:b] = np.maximum(seg, 1e-6)
+        elif float(seg.max()) == 0.0:
+            out[a:b] = max(gmax, 1.0) if gmax > 1e-12 else 1.0   # all zero: a neutral scale
         else:
             floor = max(1e-2 * float(seg.max()), 1e-6 * gmax, 1e-300)
             out[a:b] = np.maximum(seg, floor)

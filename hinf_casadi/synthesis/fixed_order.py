@@ -18,9 +18,11 @@ Formulation (details in :mod:`._fo_nlp` and :mod:`._fo_param`):
   G11 + G12 K (I - G22 K)^-1 G21 computed from the plant's *numerically
   precomputed* frequency response (cheap, accurate even when the plant is
   stiff);
-* stability is a constraint of the NLP: A_cl' X + X A_cl + I = 0 with
-  X = L L' + eps I, so every feasible point is internally stable (a
-  frequency-only formulation can converge to an unstable loop);
+* stability is part of the NLP: the closed-loop spectral abscissa is a
+  constraint evaluated exactly (eigenvalues) at every iterate, and its domain
+  is the stable set, so IPOPT never accepts an unstable iterate (a
+  frequency-only formulation can converge to an unstable loop); an unstable
+  start is first stabilized by minimizing the spectral abscissa;
 * the sample set is refined adaptively: after each IPOPT solve the closed loop
   is evaluated on a dense grid, its local maxima are polished, and every peak
   above the NLP's level is added; IPOPT is re-run warm-started until the
@@ -39,8 +41,9 @@ several levels (:mod:`._fo_init`), plus seeded random perturbations.
 
 References
 ----------
-S. Boyd, L. El Ghaoui, E. Feron, V. Balakrishnan, *Linear Matrix Inequalities
-in System and Control Theory*, SIAM 1994 (bounded-real lemma, Lyapunov).
+J.V. Burke, D. Henrion, A.S. Lewis, M.L. Overton, "HIFOO - a MATLAB package for
+fixed-order controller design and H-infinity optimization", IFAC ROCOND 2006
+(spectral abscissa, then H-infinity, from stabilizing starts).
 P. Apkarian, D. Noll, "Nonsmooth H-infinity synthesis", IEEE TAC 51(1) 2006
 (fixed-order H-infinity as a nonsmooth program; frequency sampling with
 peak refinement).
@@ -59,7 +62,6 @@ from dataclasses import asdict, dataclass, field
 
 import control as ct
 import numpy as np
-import scipy.linalg as sl
 
 from .. import _validate as v
 from ..design import Design
@@ -70,8 +72,6 @@ from ._fo_freq import PlantFreq, base_grid
 from ._fo_init import DEFAULT_LEVELS, balanced_truncation, full_order_controllers
 from ._fo_nlp import (
     IPOPT_DEFAULTS,
-    IPOPT_WARM,
-    LYAP_EPS,
     NLPKey,
     get_nlp,
     validate_ipopt_options,
@@ -209,35 +209,6 @@ def _closed_loop_A(loop, Ak, Bk, Ck, Dk):
                      [Bk @ (C2 + D22 @ E @ Dk @ C2), Ak + Bk @ D22 @ E @ Ck]])
 
 
-def _vech(L):
-    N = L.shape[0]
-    return np.array([L[i, j] for i in range(N) for j in range(i + 1)])
-
-
-def _lyap_start(Acl):
-    """(T, vech [L; S], stable) of the stability constraint at a start point.
-
-    X solves A' X + X A = -I; T = R^-T with X = R R' makes Y = T' X T = I,
-    so L = sqrt(1 - eps) I and S S' + eps I = T' T. For an unstable start
-    T = I, L = S = I (IPOPT then starts infeasible).
-    """
-    N = Acl.shape[0]
-    L = _vech(np.sqrt(1.0 - LYAP_EPS) * np.eye(N))
-    if N == 0:
-        return np.eye(0), np.zeros(0), True
-    if np.linalg.eigvals(Acl).real.max() < 0:
-        try:
-            X = sl.solve_continuous_lyapunov(Acl.T, -np.eye(N))
-            R = np.linalg.cholesky(0.5 * (X + X.T))
-            T = np.linalg.inv(R).T
-            S = np.linalg.cholesky(T.T @ T - LYAP_EPS * np.eye(N))
-            if np.all(np.isfinite(T)) and np.all(np.isfinite(S)):
-                return T, np.concatenate([L, _vech(S)]), True
-        except (np.linalg.LinAlgError, ValueError):
-            pass
-    return np.eye(N), np.concatenate([L, L]), False
-
-
 @dataclass
 class _Problem:
     """Per-call data shared by every start."""
@@ -249,7 +220,6 @@ class _Problem:
     order: int
     opts: FixedOrderOptions
     ipopt_items: tuple
-    warm_items: tuple
     gamma_ref: float
     base: np.ndarray
     dense: np.ndarray
@@ -266,17 +236,39 @@ def _slot_data(prob: _Problem, freqs):
     return [(float(w), G[0][i] / g, G[1][i] / g, G[2][i], G[3][i]) for i, w in enumerate(freqs)]
 
 
-def _params(prob, nlp, scale, omegas, betas, T, freqs):
+def _params(prob, nlp, scale, omegas, betas, freqs, center, prox):
     A, B1, B2, C1, C2, D11, D12, D21, D22 = prob.pf.blocks
     inv_rho = np.asarray(omegas) * prob.inv_rho_value
     return nlp.pack_params(scale, omegas, betas, inv_rho, prob.pf.loop, D11 / prob.gamma_ref,
-                           D12 / prob.gamma_ref, D21, T, _slot_data(prob, freqs))
+                           D12 / prob.gamma_ref, D21, _slot_data(prob, freqs), center, prox,
+                           0.0)
 
 
 def _sigma_dense(prob, st, theta, omegas, betas):
     s = prob.pf.sigma(st, theta, omegas, betas, prob.dense, prob.Gdense)
-    return max(float(s.max()), prob.pf.sigma_inf(st, theta),
-               float(prob.pf.sigma(st, theta, omegas, betas, np.array([0.0]))[0]))
+    out = max(float(s.max()), prob.pf.sigma_inf(st, theta))
+    if prob.base[0] == 0.0:
+        out = max(out, float(prob.pf.sigma(st, theta, omegas, betas, np.array([0.0]))[0]))
+    return out
+
+
+def _full_order_gamma(prob, controllers) -> float:
+    """Smallest dense-grid closed-loop gamma of the (stable) full-order controllers."""
+    best = math.inf
+    for A, B, C, D in controllers:
+        try:
+            Acl = _closed_loop_A(prob.pf.loop, A, B, C, D)
+            if Acl.size and np.linalg.eigvals(Acl).real.max() >= 0:
+                continue
+            K = ct.ss(A, B, C, D)
+            from ..lft import freqresp
+
+            Kjw = freqresp(K, prob.dense)
+            s = prob.pf.sigma_max(prob.pf.closed_loop_response(prob.Gdense, Kjw))
+            best = min(best, float(s.max()))
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+    return best
 
 
 def _start_quality(prob, st, theta, omegas, betas):
@@ -306,85 +298,144 @@ def _initial_ref_slots(prob, st, theta, omegas, betas):
 # --------------------------------------------------------------------------- one start
 
 
+#: weights of the proximal term rho |theta_h - theta_h,c|^2 (theta_h ~ 1), tried in turn
+#: when IPOPT fails from a start (a larger weight regularizes the flat directions of
+#: high-order controllers, a smaller one biases the optimum less); see _fo_nlp
+PROX_LADDER = (1e-5, 1e-3, 1e-1)
+
+
 def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
-    """Run IPOPT from one start with adaptive sample refinement; return a candidate dict."""
+    """IPOPT from one start with adaptive refinement of the samples; a candidate dict.
+
+    After every solve the closed loop is evaluated on the dense grid and its
+    polished local maxima above the NLP's level become new samples; when none
+    is left, :func:`~hinf_casadi.hinf_norm` certifies the point and its peak
+    is added if it still exceeds the level. Each re-solve starts at the
+    previous solution (its multipliers are not reused: the sample set changed).
+    """
     opts = prob.opts
     nslots = prob.base.size + opts.nrefine
     n22 = prob.pf.loop[0].shape[0]
     dims = prob.pf.dims
-    m1, p1 = dims[1], dims[3]
-    cold = get_nlp(NLPKey(st, n22, m1, p1, nslots, prob.ipopt_items, False))
-    warm = get_nlp(NLPKey(st, n22, m1, p1, nslots, prob.warm_items, True))
+    nlp = get_nlp(NLPKey(st, n22, dims[1], dims[3], nslots, prob.ipopt_items))
     if prob.inv_rho_value > 0:
         theta0 = project_poles(st, theta0, np.asarray(omegas) * prob.inv_rho_value)
-    ref = _initial_ref_slots(prob, st, theta0, omegas, betas)
-    freqs = list(prob.base) + ref
-    Ak, Bk, Ck, Dk = realization(st, theta0, omegas, betas)
-    Tl, Lv, _ = _lyap_start(_closed_loop_A(prob.pf.loop, Ak, Bk, Ck, Dk))
+    freqs = list(prob.base) + _initial_ref_slots(prob, st, theta0, omegas, betas)
     scale = theta_scale(st, theta0)
-    p = _params(prob, cold, scale, omegas, betas, Tl, freqs)
     g0 = _sigma_dense(prob, st, theta0, omegas, betas)
-    t_init = (g0 / prob.gamma_ref) ** 2 * 1.001 if math.isfinite(g0) else 4.0
-    x0 = np.concatenate([theta0 / scale, Lv, [t_init]])
-    x, lam_x, lam_g, f, stats = cold.solve(x0, p)
-    prob.solves += 1
-    iters = int(stats.get("iter_count", 0))
-    status = str(stats.get("return_status", "unknown"))
-    history = []
-    nref_done = 0
-    cert = None
+    t = (g0 / prob.gamma_ref) ** 2 * (1 + 1e-6) if math.isfinite(g0) else 4.0
+    theta = np.array(theta0, dtype=float)
     nt = st.ntheta
-    samp = cold.slices["samples"]
-    nper = cold.nper
+    samp = nlp.slices["samples"]
+    nper = nlp.nper
+    nbase = prob.base.size
+    iters = 0
+    nsolve = 0
+    nref = 0
+    status = "not run"
+    accepted = False
+    cert = None
+    history = []
+    rung = 0
+    p0 = _params(prob, nlp, scale, omegas, betas, freqs, theta / scale, PROX_LADDER[0])
+    alpha, _ = nlp.spectral(theta / scale, p0)
+    if alpha >= 0:
+        theta, alpha = _stabilize(nlp, theta / scale, p0, prob.pf.wmin)
+        theta = theta * scale
+        if alpha >= 0:
+            cert = _certify(prob, st, theta, omegas, betas)
+            cand = dict(cert)
+            cand.update({"theta": theta, "omegas": np.asarray(omegas),
+                         "betas": np.asarray(betas), "st": st, "gamma_nlp": math.nan,
+                         "status": "stabilization failed (spectral abscissa >= 0)",
+                         "iterations": 0, "refinements": 0, "solves": 0, "start": label,
+                         "start_gamma": g0, "history": []})
+            return cand
+        g0s = _sigma_dense(prob, st, theta, omegas, betas)
+        t = (g0s / prob.gamma_ref) ** 2 * (1 + 1e-6)
     while True:
-        theta = x[:nt] * scale
-        g_nlp = math.sqrt(max(f, 0.0)) * prob.gamma_ref
-        history.append({"gamma_nlp": g_nlp, "status": status, "iterations": iters})
-        if status not in _OK_STATUS:
+        x0 = np.concatenate([theta / scale, [t]])
+        p = _params(prob, nlp, scale, omegas, betas, freqs, theta / scale, PROX_LADDER[rung])
+        x, lam_x, lam_g, f, stats = nlp.solve(x0, p)
+        nsolve += 1
+        prob.solves += 1
+        iters += int(stats.get("iter_count", 0))
+        st_now = str(stats.get("return_status", "unknown"))
+        history.append({"status": st_now, "t": float(x[-1]),
+                        "iterations": int(stats.get("iter_count", 0))})
+        if st_now not in _OK_STATUS:
+            if rung + 1 < len(PROX_LADDER):
+                rung += 1          # retry from the same point with a stronger pull
+                continue
+            if not accepted:
+                status = st_now
+                theta = x[:nt] * scale
+                t = float(x[-1])
             break
+        status = st_now
+        accepted = True
+        theta = x[:nt] * scale
+        t = float(x[-1])
+        lam_s = np.abs(lam_g[samp]).reshape(nslots, nper).sum(axis=1)
+        g_nlp = math.sqrt(max(t, 0.0)) * prob.gamma_ref
+        tol = g_nlp * (1 + opts.refine_rtol)
         peaks = prob.pf.local_maxima(st, theta, omegas, betas, prob.dense, prob.Gdense,
                                      top=max(4, opts.nrefine // 2))
-        tol = g_nlp * (1 + opts.refine_rtol)
-        new = [w for w, s in peaks if s > tol]
+        new = [(w, sv) for w, sv in peaks if sv > tol]
         if not new:
             cert = _certify(prob, st, theta, omegas, betas)
-            if cert["certified"] and cert["stable"] and cert["gamma"] > tol and \
+            if cert["stable"] and cert["certified"] and cert["gamma"] > tol and \
                     math.isfinite(cert["omega_scaled"]) and cert["omega_scaled"] > 0:
-                new = [cert["omega_scaled"]]
+                new = [(cert["omega_scaled"], cert["gamma"])]
             else:
                 break
-        if nref_done >= opts.max_refinements:
-            if cert is None:
-                cert = _certify(prob, st, theta, omegas, betas)
+        if nref >= opts.max_refinements:
             break
+        nref += 1
         cert = None
-        # replace the least active refinement slots by the new peaks
-        lam_s = np.abs(lam_g[samp]).reshape(nslots, nper).sum(axis=1)
-        nbase = prob.base.size
         order = sorted(range(opts.nrefine), key=lambda i: lam_s[nbase + i])
-        new = new[:opts.nrefine]
-        for w, i in zip(new, order, strict=False):
+        for (w, _sv), i in zip(new[:opts.nrefine], order, strict=False):
             freqs[nbase + i] = float(w)
-            lam_g[samp.start + (nbase + i) * nper: samp.start + (nbase + i + 1) * nper] = 0.0
-        p = _params(prob, warm, scale, omegas, betas, Tl, freqs)
-        # the old point is infeasible for the new samples only through t
-        x = x.copy()
-        x[-1] = max(x[-1], (max(s for _, s in peaks) / prob.gamma_ref) ** 2)
-        x, lam_x, lam_g, f, stats = warm.solve(x, p, lam_x, lam_g)
-        prob.solves += 1
-        nref_done += 1
-        iters += int(stats.get("iter_count", 0))
-        status = str(stats.get("return_status", "unknown"))
-    theta = x[:nt] * scale
+        t = max(t, (max(sv for _, sv in new) / prob.gamma_ref) ** 2) * (1 + 1e-9)
     if cert is None:
         cert = _certify(prob, st, theta, omegas, betas)
     prob.iterations += iters
     cand = dict(cert)
     cand.update({"theta": theta, "omegas": np.asarray(omegas), "betas": np.asarray(betas),
-                 "st": st, "gamma_nlp": math.sqrt(max(f, 0.0)) * prob.gamma_ref,
-                 "status": status, "iterations": iters, "refinements": nref_done,
-                 "start": label, "start_gamma": g0, "history": history})
+                 "st": st, "gamma_nlp": math.sqrt(max(t, 0.0)) * prob.gamma_ref,
+                 "status": status, "iterations": iters, "refinements": nref,
+                 "solves": nsolve, "start": label, "start_gamma": g0, "history": history})
     return cand
+
+
+def _stabilize(nlp, theta_h, p, wmin, maxiter=200):
+    """Minimize the closed-loop spectral abscissa from an unstable start (BFGS).
+
+    Stops as soon as every pole has Re p <= -0.01 wmin (scaled units).
+    Returns (theta_h, alpha).
+    """
+    from scipy.optimize import minimize
+
+    target = -0.01 * wmin
+
+    class _Done(Exception):
+        pass
+
+    best = [theta_h, nlp.spectral(theta_h, p)[0]]
+
+    def fun(th):
+        a, g = nlp.spectral(th, p)
+        if a < best[1]:
+            best[0], best[1] = th.copy(), a
+        if a <= target:
+            raise _Done
+        return a, g
+
+    try:
+        minimize(fun, theta_h, jac=True, method="BFGS", options={"maxiter": maxiter})
+    except _Done:
+        pass
+    return best[0], best[1]
 
 
 def _controller(prob, st, theta, omegas, betas) -> ct.StateSpace:
@@ -448,6 +499,13 @@ def _starts(prob: _Problem, seed):
         raw.append(("init", tuple(np.asarray(M, dtype=float) for M in
                                   (Ks.A, Ks.B, Ks.C, Ks.D))))
     fulls, g_est, note = prob.fulls
+    if k == 0:
+        # the full-order controllers' DC gains are often better static gains than D_K
+        for i, (A, B, C, D) in enumerate(fulls):
+            if A.size and np.linalg.cond(A) < 1e12:
+                raw.append((f"DC gain of full-order controller {i}",
+                            (np.zeros((0, 0)), np.zeros((0, nmeas)), np.zeros((ncon, 0)),
+                             D - C @ np.linalg.solve(A, B))))
     for i, K in enumerate(fulls):
         bt = balanced_truncation(*K, k)
         if bt is not None:
@@ -494,13 +552,13 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
 
     Minimizes gamma = ||F_l(G, K)||_inf over controllers with ``order``
     states for the generalized plant of eqs (15)-(18). The NLP (on the scaled
-    plant) has the controller's parallel-section coordinates, a Lyapunov
-    factor and the level t = gamma^2 as variables; closed-loop stability is
-    a constraint (A_cl' X + X A_cl + I = 0, X = L L' + eps I) and the
-    performance is sigma_max(T(j w_i))^2 <= t at adaptively refined sample
-    frequencies. The result is certified by :func:`~hinf_casadi.hinf_norm` on
-    the original plant; see the module docstring for the formulation and
-    references.
+    plant) has the controller's parallel-section coordinates and the level
+    t = gamma^2 as variables; the performance is sigma_max(T(j w_i))^2 <= t
+    at adaptively refined sample frequencies (principal minors of
+    t I - T^H T), and closed-loop stability is a constraint on the spectral
+    abscissa whose domain is the stable set (no iterate is unstable). The
+    result is certified by :func:`~hinf_casadi.hinf_norm` on the original
+    plant; see the module docstring for the formulation and references.
 
     Parameters
     ----------
@@ -569,9 +627,6 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         raise ParameterError(f"seed = {seed!r}; allowed: an integer >= 0 or None")
     opts = FixedOrderOptions.from_kwargs(options)
     ipopt_items = validate_ipopt_options(opts.ipopt)
-    warm = dict(IPOPT_WARM)
-    warm.update(dict(ipopt_items))
-    warm_items = tuple(sorted(warm.items()))
     gs, sc = scale_plant(plant, **(opts.scaling or {}))
     pf = PlantFreq.from_plant(gs)
     A = pf.blocks[0]
@@ -592,13 +647,16 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
     lam = np.linalg.eigvals(A) if A.size else np.array([])
     res = sorted({round(float(abs(x)), 12) for x in lam if abs(x) > 1e-12 * scale_a})
     base = np.unique(np.concatenate([base, np.asarray(res, dtype=float)]))
+    if A.size and np.linalg.cond(A) > 1e12:
+        base = base[base > 0]  # a pole at s = 0: no sample at w = 0
     dense = np.logspace(math.log10(wlo) - 3, math.log10(whi) + 3, 1500)
-    prob = _Problem(plant, gs, sc, pf, order, opts, ipopt_items, warm_items,
+    prob = _Problem(plant, gs, sc, pf, order, opts, ipopt_items,
                     float(g_est) if math.isfinite(g_est) else 1.0, base, dense,
                     pf.response(dense),
                     (0.0 if opts.max_pole_hz is None else
                      sc.time_scale / (2 * math.pi * opts.max_pole_hz)), t0)
     prob.fulls = fulls
+    prob.gamma_full = _full_order_gamma(prob, fulls[0])
     starts, rng = _starts(prob, seed)
     if not math.isfinite(g_est):
         finite = [s[6] for s in starts if math.isfinite(s[6])]
@@ -611,11 +669,16 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         plan.append((f"random restart {r + 1} (sigma = {sigma:g}) of: {best_start[0]}",
                      best_start[1], _perturb(rng, best_start[2], sigma), best_start[3],
                      best_start[4]))
+    g_full = prob.gamma_full
     for label, st, theta, om, be in plan:
         if opts.time_limit is not None and cands and \
                 time.perf_counter() - t0 > opts.time_limit:
             break
-        cands.append(_solve_start(prob, st, theta, om, be, label))
+        c = _solve_start(prob, st, theta, om, be, label)
+        cands.append(c)
+        if c["stable"] and c["certified"] and c["status"] in _OK_STATUS and \
+                c["gamma"] <= g_full * (1 + 1e-4):
+            break  # as good as the full-order controller: no start can do better
     ok = [c for c in cands if c["stable"] and c["certified"] and c["status"] in _OK_STATUS]
     good = [c for c in cands if c["stable"] and c["certified"]]
     settings = {

@@ -1,0 +1,214 @@
+"""Fixed-order H-infinity synthesis (CasADi/IPOPT): hinf_casadi.synthesis.fixed_order."""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+import hinf_casadi as hc
+from hinf_casadi.synthesis import synthesize
+from hinf_casadi.synthesis._fo_nlp import psd_minors
+from hinf_casadi.synthesis._fo_param import (
+    freq_response_grid,
+    realization,
+    theta_from_statespace,
+)
+from hinf_casadi.synthesis.fixed_order import fixed_order_synthesis
+
+
+def _double_integrator_plant():
+    """x'' = u + w1, y = x, z = [x; u]: no static gain u = k y makes s^2 - k Hurwitz."""
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[0.0, 0.0], [1.0, 1.0]])
+    C = np.array([[1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    D = np.array([[0.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    return hc.GeneralizedPlant(ct.ss(A, B, C, D), 1, 1, name="double_integrator")
+
+
+def _check_design(d, plant, order):
+    cl = plant.closed_loop(d.controller)
+    poles = np.linalg.eigvals(cl.A) if cl.nstates else np.array([])
+    assert d.stable and d.success
+    assert d.order == order and d.controller.nstates == order
+    assert poles.size == 0 or poles.real.max() < 0
+    g, _ = hc.hinf_norm(cl)
+    assert g == pytest.approx(d.gamma, rel=1e-6)
+    assert d.method == "casadi"
+    # the NLP's sampled level is a lower bound that the refinement made tight
+    assert d.gamma_bound <= d.gamma * (1 + 1e-6)
+    assert d.gamma <= d.gamma_bound * (1 + 1e-3)
+
+
+# --------------------------------------------------------------------------- parametrization
+
+
+def test_sections_reproduce_a_random_controller(rng):
+    """State space -> parallel sections -> state space keeps K(j w) (k = 3, MIMO 2x2)."""
+    k, nu, ny = 3, 2, 2
+    A = rng.standard_normal((k, k)) - 2 * np.eye(k)
+    B = rng.standard_normal((k, ny))
+    C = rng.standard_normal((nu, k))
+    D = rng.standard_normal((nu, ny))
+    theta, om, be, st = theta_from_statespace(A, B, C, D, False)
+    w = np.logspace(-2, 2, 25)
+    ref = hc.freqresp(ct.ss(A, B, C, D), w)
+    got = freq_response_grid(st, theta, om, be, w)
+    np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+    Ak, Bk, Ck, Dk = realization(st, theta, om, be)
+    np.testing.assert_allclose(hc.freqresp(ct.ss(Ak, Bk, Ck, Dk), w), ref, rtol=1e-9,
+                               atol=1e-9 * np.abs(ref).max())
+
+
+def test_principal_minors_characterize_psd(rng):
+    """All principal minors >= 0 <=> PSD, on Hermitian 3x3 matrices with known spectra."""
+    import casadi as ca
+
+    for _ in range(20):
+        Q, _ = np.linalg.qr(rng.standard_normal((3, 3)) + 1j * rng.standard_normal((3, 3)))
+        lam = rng.uniform(-1, 2, 3)
+        H = (Q * lam) @ Q.conj().T
+        mins = [float(ca.DM(m)) for m in psd_minors(ca.DM(H.real), ca.DM(H.imag), 3)]
+        assert (min(mins) >= -1e-12) == (lam.min() >= 0)
+
+
+# --------------------------------------------------------------------------- optimality
+
+
+@pytest.mark.parametrize(("name", "order"), [("ncf_integrator", 0), ("ncf_integrator", 1),
+                                             ("ncf_unstable", 0), ("ncf_unstable", 1)])
+def test_reaches_published_gamma(name, order):
+    """Orders 0..n on plants with a closed-form gamma* (Glover-McFarlane): within 1e-3.
+
+    For a first-order plant the optimal normalized-coprime-factor controller
+    is a static gain, so every order reaches gamma*.
+    """
+    ref = hc.REFERENCE_PLANTS[name]
+    plant = ref.plant()
+    d = fixed_order_synthesis(plant, order, seed=0)
+    _check_design(d, plant, order)
+    assert d.gamma >= ref.gamma_opt * (1 - 1e-6)     # nobody beats the optimum
+    assert d.gamma <= ref.gamma_opt * (1 + 1e-3)
+
+
+def test_paper_plant_order1_beats_balanced_truncation(plant2):
+    """Controller 2 plant: order 1 below the best balanced truncation (1.0022 gamma*)."""
+    gopt = hc.REFERENCE_PLANTS["paper_controller2"].gamma_opt
+    d = synthesize(plant2, order=1, seed=0)
+    _check_design(d, plant2, 1)
+    assert d.gamma <= 1.002 * gopt
+    start = min(s["start_gamma"] for s in d.settings["starts"])
+    assert d.gamma < start
+
+
+# --------------------------------------------------------------------------- stability
+
+
+def test_stability_is_enforced_where_the_sampled_optimum_is_unstable():
+    """NCF of 1/(s - 1), static gain: the frequency-only optimum k = 0.414 is unstable.
+
+    A dense scan shows sup_w sigma_max(T(j w)) is smallest (1.08) at an
+    unstable gain; the stable optimum is k = -1 - sqrt(2) with gamma = 2.613.
+    """
+    plant = hc.reference_plant("ncf_unstable")
+    w = np.concatenate([[0.0], np.logspace(-3, 3, 600)])
+    best = {}
+    for k in np.linspace(-6, 6, 1201):
+        if abs(1 + k) < 1e-3:
+            continue
+        cl = plant.closed_loop(ct.ss([], [], [], [[k]]))
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (cl.A, cl.B, cl.C, cl.D))
+        # one closed-loop state: T(j w) = C B / (j w - A) + D, vectorized over w
+        T = (C @ B)[None] / (1j * w - A[0, 0])[:, None, None] + D[None]
+        s = max(np.linalg.svd(T, compute_uv=False)[:, 0].max(),
+                np.linalg.svd(D, compute_uv=False)[0])
+        stable = bool(A[0, 0] < 0)
+        if stable not in best or s < best[stable][1]:
+            best[stable] = (k, s)
+    assert best[False][1] < 0.5 * best[True][1]   # the unconstrained optimum is unstable
+    d = fixed_order_synthesis(plant, 0, seed=0)
+    assert d.stable
+    assert float(d.controller.D[0, 0]) == pytest.approx(-1 - math.sqrt(2), rel=1e-3)
+    assert d.gamma > 2 * best[False][1]
+
+
+def test_infeasible_static_gain_raises():
+    """Double integrator: no static output feedback stabilizes -> SynthesisError."""
+    plant = _double_integrator_plant()
+    with pytest.raises(hc.SynthesisError) as exc:
+        fixed_order_synthesis(plant, 0, seed=0, restarts=1)
+    assert exc.value.status
+    assert exc.value.best is None
+
+
+def test_dynamic_controller_for_the_double_integrator():
+    """Order 2 stabilizes the double integrator (the loop order-0 could not)."""
+    plant = _double_integrator_plant()
+    d = fixed_order_synthesis(plant, 2, seed=0)
+    _check_design(d, plant, 2)
+
+
+# --------------------------------------------------------------------------- structure
+
+
+def test_strictly_proper_and_pole_bound_are_honoured(plant2):
+    """D_K = 0 exactly, every controller pole below max_pole_hz, gamma >= ||D11||.
+
+    With D_K = 0 the closed loop's feed-through is D11, whose w -> z_1 entry
+    is Q / m_v = 3.2e4 > gamma*: strict properness costs a factor 2.3 here.
+    """
+    fmax = 30.0
+    d = fixed_order_synthesis(plant2, 2, seed=0, strictly_proper=True, max_pole_hz=fmax)
+    _check_design(d, plant2, 2)
+    assert np.all(np.asarray(d.controller.D) == 0.0)
+    poles = np.linalg.eigvals(np.asarray(d.controller.A))
+    assert np.all(np.abs(poles) <= 2 * np.pi * fmax * (1 + 1e-6))
+    d11 = plant2.blocks()[5]
+    assert d.gamma >= np.linalg.svd(d11, compute_uv=False)[0] * (1 - 1e-9)
+
+
+# --------------------------------------------------------------------------- determinism
+
+
+def test_same_seed_same_controller():
+    plant = hc.reference_plant("ncf_unstable")
+    a = fixed_order_synthesis(plant, 1, seed=3, restarts=2, starts=1)
+    b = fixed_order_synthesis(plant, 1, seed=3, restarts=2, starts=1)
+    for M, N in zip(ct.ssdata(a.controller), ct.ssdata(b.controller), strict=True):
+        np.testing.assert_array_equal(np.asarray(M), np.asarray(N))
+    assert a.gamma == b.gamma and a.seed == 3
+
+
+# --------------------------------------------------------------------------- options
+
+
+def test_unknown_option_names_fail_loudly():
+    plant = hc.reference_plant("ncf_integrator")
+    with pytest.raises(ValueError, match="bogus"):
+        fixed_order_synthesis(plant, 1, bogus=1)
+    with pytest.raises(ValueError, match="no_such_ipopt_option"):
+        fixed_order_synthesis(plant, 1, ipopt={"no_such_ipopt_option": 1})
+    with pytest.raises(ValueError, match="order"):
+        fixed_order_synthesis(plant, 2)
+    with pytest.raises(ValueError, match="max_pole_hz"):
+        fixed_order_synthesis(plant, 1, max_pole_hz=-1.0)
+
+
+def test_ipopt_is_silent(capfd):
+    plant = hc.reference_plant("ncf_integrator")
+    fixed_order_synthesis(plant, 1, seed=0)
+    out, err = capfd.readouterr()
+    assert "Ipopt" not in out and "EXIT" not in out and "Ipopt" not in err
+
+
+def test_ipopt_status_reported_on_failure():
+    """max_iter = 1 cannot converge: SynthesisError carries IPOPT's status."""
+    plant = hc.reference_plant("ncf_unstable")
+    with pytest.raises(hc.SynthesisError) as exc:
+        fixed_order_synthesis(plant, 1, seed=0, restarts=0, starts=1,
+                              ipopt={"max_iter": 1})
+    assert "Maximum_Iterations_Exceeded" in exc.value.status
+    best = exc.value.best
+    assert best is None or (best.stable and math.isfinite(best.gamma))
