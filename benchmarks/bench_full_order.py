@@ -5,7 +5,8 @@ Times, in the same run and on the same plant:
 * ``riccati``  -- :func:`hinf_casadi.riccati_synthesis` (bisection + SB10AD job=4
   + certificate; the baseline of the ratios),
 * ``lmi``      -- :func:`hinf_casadi.lmi_synthesis` (two Clarabel SDPs + certificate),
-* ``hinfsyn``  -- ``control.hinfsyn`` on the unscaled plant,
+* ``hinfsyn``  -- ``control.hinfsyn`` on ``scale_plant(plant)[0]`` (on the raw plant it
+  raises at once: "had not full row rank"; the raw attempt is reported too),
 * ``sb10ad1``  -- SLICOT SB10AD job=1 (its own bisection) on the scaled plant.
 
 Each is run ``--repeats`` times (setup outside the timed region); the table
@@ -45,11 +46,12 @@ def run_lmi(g):
     return d.gamma_bound, d.controller
 
 
-def run_hinfsyn(g):
+def run_hinfsyn(g, sc=None):
+    """control.hinfsyn on plant ``g``; ``sc`` maps its controller back to the original plant."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         K, _, gam, _ = ct.hinfsyn(g.system, g.nmeas, g.ncon)
-    return float(gam), K
+    return float(gam), (sc.controller_to_original(K) if sc is not None else K)
 
 
 def run_sb10ad1(g, gs, sc):
@@ -71,7 +73,8 @@ def main(argv=None) -> None:
     cases = {
         "riccati": (lambda: run_riccati(g), args.repeats),
         "lmi": (lambda: run_lmi(g), args.repeats),
-        "hinfsyn": (lambda: run_hinfsyn(g), args.hinfsyn_repeats),
+        "hinfsyn": (lambda: run_hinfsyn(gs, sc), args.hinfsyn_repeats),
+        "hinfsyn_raw": (lambda: run_hinfsyn(g), 1),
         "sb10ad1": (lambda: run_sb10ad1(g, gs, sc), args.repeats),
     }
     results = {}
@@ -92,16 +95,16 @@ def main(argv=None) -> None:
         claim, K = out
         true = hc.hinf_norm(g.closed_loop(K))[0]
         results[name] = (times, claim, true, err)
-    base = statistics.median(results["riccati"][0])
+    med = {name: statistics.median(r[0]) for name, r in results.items()}
     print(f"plant: {g.name} ({g.nstates} states); repeats {args.repeats} "
           f"(hinfsyn {args.hinfsyn_repeats})")
-    print(f"{'method':10s} {'median [s]':>11s} {'min-max [s]':>19s} {'ratio':>8s} "
-          f"{'claimed':>12s} {'certified':>12s}")
+    print(f"{'method':12s} {'median [s]':>11s} {'min-max [s]':>19s} {'/riccati':>9s} "
+          f"{'/hinfsyn':>9s} {'/sb10ad1':>9s} {'claimed':>12s} {'certified':>12s}")
     for name, (times, claim, true, err) in results.items():
-        med = statistics.median(times)
-        print(f"{name:10s} {med:11.4f} {min(times):9.4f}-{max(times):<9.4f} "
-              f"{med / base:8.2f} {claim:12.2f} {true:12.2f}  {err}")
-
+        m = med[name]
+        print(f"{name:12s} {m:11.4f} {min(times):9.4f}-{max(times):<9.4f} "
+              f"{m / med['riccati']:9.3f} {m / med['hinfsyn']:9.4f} {m / med['sb10ad1']:9.2f} "
+              f"{claim:12.2f} {true:12.2f}  {err}")
 
 if __name__ == "__main__":
     main()
