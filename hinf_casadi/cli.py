@@ -691,7 +691,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("design", parents=[common], help="design a controller (paper defaults)",
                        description="Design an H-infinity controller on the paper's defaults "
-                       "(Table 1, +-50 %% actuator errors, Q = 0.32, R = 1.4e4); every "
+                       "(Table 1, +-50 % actuator errors, Q = 0.32, R = 1.4e4); every "
                        "parameter can be set by a flag or a TOML file (flags win).")
     p.add_argument("--config", metavar="FILE.toml", help="TOML file with sections [actuator], "
                    "[virtual_structure], [uncertainty], [weights], [synthesis], [check], "
