@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import time
 import warnings
@@ -81,6 +82,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="orders 1, 2, 4 only; no hinfsyn")
     a = ap.parse_args(argv)
+    print("load average (1, 5, 15 min) at start: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     act, _vs = hc.ProofMassActuator.paper(), hc.VirtualStructure.paper()
     sdof = hc.SDOFStructure.paper()
     plant = hc.reference_plant("paper_controller2")
@@ -119,6 +121,7 @@ def main(argv=None):
             d, t_first, t_med, _ = time_design(p, k, 1)
             print(f"  {name:15s} k={k}: gamma/gamma* = {d.gamma / ref.gamma_opt:.6f} "
                   f"(gamma* {ref.gamma_opt:.6g}), first {t_first:.3f} s, warm {t_med:.3f} s")
+    print("load average (1, 5, 15 min) at end: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
 
 
 if __name__ == "__main__":

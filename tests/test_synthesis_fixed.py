@@ -103,6 +103,23 @@ def test_paper_plant_order1_beats_balanced_truncation(plant2):
     assert d.gamma < start
 
 
+def test_full_order_bound_stops_the_search(plant2):
+    """The Riccati bound is below every order's certified gamma; at the bound the search stops.
+
+    Order 4 on the Controller 2 plant reaches the full-order optimum within
+    exit_rtol, so no further start (of the default 2 + 1) is run. With an
+    exit_rtol of 0 the bound cannot stop it and more starts run.
+    """
+    d = fixed_order_synthesis(plant2, 4, seed=0)
+    lb = d.settings["gamma_lower_bound"]
+    _check_design(d, plant2, 4)
+    assert 0.0 < lb <= d.gamma
+    assert d.gamma <= lb * (1 + 2e-5)
+    assert len(d.settings["starts"]) == 1
+    d0 = fixed_order_synthesis(plant2, 4, seed=0, exit_rtol=0.0)
+    assert len(d0.settings["starts"]) > 1 and d0.gamma >= lb
+
+
 # --------------------------------------------------------------------------- stability
 
 

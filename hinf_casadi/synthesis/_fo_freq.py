@@ -99,10 +99,14 @@ class PlantFreq:
             if not hasattr(self, "_hz"):
                 self._hz = _hess(A, B, C)
             H, Bt, Ct = self._hz
-            eye = np.eye(n)
-            for i, w in enumerate(omega):
-                if math.isfinite(w):
-                    out[i] = Ct @ sl.solve(1j * w * eye - H, Bt) + D
+            fin = np.isfinite(omega)
+            if fin.any():
+                # one batched LU solve (numpy) for all frequencies: the same pivoted LU as a
+                # per-frequency scipy solve, without its per-call overhead (this is called
+                # for every function value of the peak polishing)
+                M = 1j * omega[fin, None, None] * np.eye(n)[None] - H[None]
+                out[fin] = Ct[None] @ np.linalg.solve(M, np.broadcast_to(Bt, M.shape[:1]
+                                                                         + Bt.shape)) + D
         m1, p1 = B1.shape[1], C1.shape[0]
         return out[:, :p1, :m1], out[:, :p1, m1:], out[:, p1:, :m1], out[:, p1:, m1:]
 

@@ -29,8 +29,12 @@ def _sb10ad(sys_mats, ncon, nmeas, gamma, job):
     return sb10ad(n, m, p, ncon, nmeas, gamma, A, B, C, D, job=job)
 
 
-def full_order_controllers(scaled_plant, levels=DEFAULT_LEVELS):
+def full_order_controllers(scaled_plant, levels=DEFAULT_LEVELS, gamma_est=None):
     """Full-order controllers (A, B, C, D) on the scaled plant at (1 + delta) gamma_est.
+
+    ``gamma_est`` (e.g. the feasible end of a Riccati bisection, which is
+    accurate) replaces SB10AD's own estimate; SB10AD's estimate (job = 1) can
+    be off by percents, so that levels just above it fall below the optimum.
 
     Returns ``(controllers, gamma_est, note)``; ``controllers`` may be empty
     when SB10AD fails on the plant and on its regularizations.
@@ -50,8 +54,9 @@ def full_order_controllers(scaled_plant, levels=DEFAULT_LEVELS):
         sysm = tuple(np.asarray(M, dtype=float) for M in (plant.system.A, plant.system.B,
                                                           plant.system.C, plant.system.D))
         try:
-            g_est = float(_sb10ad(sysm, plant.ncon, plant.nmeas, 1e8 * max(
-                1.0, float(np.abs(sysm[3]).max())), job=1)[0])
+            g_est = float(gamma_est) if gamma_est is not None and eps is None else \
+                float(_sb10ad(sysm, plant.ncon, plant.nmeas, 1e8 * max(
+                    1.0, float(np.abs(sysm[3]).max())), job=1)[0])
         except Exception:  # noqa: BLE001 -- slycot raises ValueError/ArithmeticError
             continue
         for d in levels:

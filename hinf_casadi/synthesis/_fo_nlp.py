@@ -15,7 +15,10 @@ precomputed frequency response. Each matrix inequality is written through
 *all* principal minors of the small Hermitian matrix (min(m1, p1) square): an
 exact, smooth description of positive semidefiniteness (leading minors alone
 admit spurious points). The per-sample function is one SX function mapped over
-the samples, so the solver is built once per structure.
+the samples (inlining all samples into one SX function gives the same cost
+per IPOPT iteration but takes 3x longer to build), so the solver is built once
+per structure. Re-solves after a refinement use a second, warm-started solver
+(:data:`WARM_OPTIONS`, built on first use).
 
 **Stability inside the problem.** alpha is evaluated exactly at every IPOPT
 iterate by a CasADi callback (LAPACK eigenvalues of the closed-loop A of the
@@ -58,11 +61,19 @@ IPOPT_DEFAULTS = {
     "acceptable_tol": 1e-6,
     "acceptable_iter": 4,
     "acceptable_obj_change_tol": 1e-10,
-    "max_iter": 300,
-    "mu_strategy": "monotone",
+    "max_iter": 80,   # a converging solve needs 20-60; a failing one moves up PROX_LADDER
+    "mu_strategy": "adaptive",   # 2-4x fewer iterations than "monotone" here
     "mu_init": 1e-3,
     "nlp_scaling_method": "gradient-based",
     "bound_relax_factor": 0.0,
+}
+#: options (on top of the user's) of the warm-started re-solves after a refinement
+WARM_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_bound_push": 1e-8,
+    "ipopt.warm_start_mult_bound_push": 1e-8,
+    "ipopt.warm_start_slack_bound_push": 1e-8,
 }
 #: relative damping demanded of every closed-loop pole: Re p <= -EPS_REL |p|
 EPS_REL = 1e-7
@@ -300,21 +311,27 @@ class FixedOrderNLP:
         pc = pole_constraints(st, theta, [pr[j] for j in range(ns)])
         f_pole = ca.Function("poles", [th, pS, pr], [ca.vertcat(*[e for e, _, _ in pc])
                                                       if pc else SX.zeros(0, 1)])
-        # ---------------------------------------------------------------- MX problem
-        MX = ca.MX
+        # ---------------------------------------------------------------- parameters
         self.sizes_p = [("scale", nt), ("omega", ns), ("beta", ns),
                         ("A22", n22 * n22), ("B22", n22 * nu), ("C22", ny * n22),
                         ("D22", ny * nu), ("invrho", ns), ("D11n", p1 * m1),
                         ("D12n", p1 * nu), ("D21", ny * m1), ("slots", nsp * key.nslots),
                         ("center", nt), ("prox", 1), ("stab_margin", 1)]
         self.np = sum(n for _, n in self.sizes_p)
+
+        def split(p):
+            P, o = {}, 0
+            for name, n in self.sizes_p:
+                P[name] = p[o:o + n]
+                o += n
+            return P
+
+        n_inf = f_inf.size1_out(0)
+        # ---------------------------------------------------------------- MX problem
+        MX = ca.MX
         x = MX.sym("x", nt + 1)
         p = MX.sym("p", self.np)
-        P = {}
-        o = 0
-        for name, n in self.sizes_p:
-            P[name] = p[o:o + n]
-            o += n
+        P = split(p)
         xth = x[:nt]
         xt = x[-1]
         g_stab = self._stab(xth, p[:self.nq]) - P["stab_margin"]
@@ -324,10 +341,8 @@ class FixedOrderNLP:
         g_inf = f_inf(xth, xt, P["scale"], P["omega"], P["beta"],
                       ca.reshape(P["D11n"], p1, m1), ca.reshape(P["D12n"], p1, nu),
                       ca.reshape(P["D21"], ny, m1), ca.reshape(P["D22"], ny, nu))
-        g_pole = f_pole(xth, P["scale"], P["invrho"])
-        g = ca.vertcat(g_stab, ca.vec(g_slots), g_inf, g_pole)
+        g = ca.vertcat(g_stab, ca.vec(g_slots), g_inf, f_pole(xth, P["scale"], P["invrho"]))
         n_s = self.nper * key.nslots
-        n_inf = f_inf.size1_out(0)
         self.slices = {"stab": slice(0, 1),
                        "samples": slice(1, 1 + n_s),
                        "inf": slice(1 + n_s, 1 + n_s + n_inf),
@@ -344,8 +359,10 @@ class FixedOrderNLP:
         # proximal term: pole-zero pairs and redundant sections have flat directions; a
         # small pull towards the centre makes the Hessian regular (the caller re-centres)
         f = xt + P["prox"][0] * ca.sumsqr(xth - P["center"])
-        self.solver = ca.nlpsol("fixed_order_hinf", "ipopt", {"x": x, "f": f, "g": g, "p": p},
-                                opts)
+        self._problem = {"x": x, "f": f, "g": g, "p": p}
+        self._opts = opts
+        self.solver = ca.nlpsol("fixed_order_hinf", "ipopt", self._problem, opts)
+        self._solver_warm = None
         self.lbx = -np.inf * np.ones(self.nx)
         self.ubx = np.inf * np.ones(self.nx)
         self.lbx[-1] = 0.0
@@ -415,16 +432,33 @@ class FixedOrderNLP:
             raise RuntimeError(f"parameter vector has {p.size} entries; the NLP needs {self.np}")
         return p
 
+    def warm_solver(self):
+        """The same NLP with IPOPT warm-started from given multipliers (built on first use).
+
+        Used for the re-solves after a refinement of the samples: the previous
+        solution and its multipliers (0 for the replaced samples) are a good
+        primal-dual start, so a small initial barrier parameter suffices.
+        """
+        if self._solver_warm is None:
+            opts = dict(self._opts)
+            opts.update(WARM_OPTIONS)
+            self._solver_warm = ca.nlpsol("fixed_order_hinf_warm", "ipopt", self._problem, opts)
+        return self._solver_warm
+
     def solve(self, x0, p, lam_x0=None, lam_g0=None):
-        """Run IPOPT; return (x, lam_x, lam_g, f, stats)."""
+        """Run IPOPT; return (x, lam_x, lam_g, f, stats).
+
+        With multipliers ``lam_g0`` the warm-started solver is used.
+        """
         args = {"x0": x0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg,
                 "ubg": self.ubg}
-        if lam_x0 is not None:
-            args["lam_x0"] = lam_x0
+        solver = self.solver
         if lam_g0 is not None:
             args["lam_g0"] = lam_g0
-        r = self.solver(**args)
-        stats = self.solver.stats()
+            args["lam_x0"] = np.zeros(self.nx) if lam_x0 is None else lam_x0
+            solver = self.warm_solver()
+        r = solver(**args)
+        stats = solver.stats()
         return (np.asarray(r["x"]).ravel(), np.asarray(r["lam_x"]).ravel(),
                 np.asarray(r["lam_g"]).ravel(), float(r["f"]), stats)
 

@@ -33,6 +33,29 @@ Formulation (details in :mod:`._fo_nlp` and :mod:`._fo_param`):
 Initial points are balanced truncations of full-order central controllers at
 several levels (:mod:`._fo_init`), plus seeded random perturbations.
 
+Speed (each design well under 1 s on the paper's plant; see
+``benchmarks/bench_fixed_order.py``):
+
+* **early exit at the full-order bound.** The full-order optimum gamma_opt
+  (Riccati gamma-iteration, :func:`~hinf_casadi.synthesis.full_order.riccati_gamma_opt`,
+  its infeasible end) is a lower bound on the closed-loop norm of a controller
+  of *any* order. Once a certified gamma is within ``exit_rtol`` (2e-5) of it,
+  no refinement or restart can improve it meaningfully, so the search stops.
+  The bisection's feasible end also sets the levels of the full-order
+  controllers that are truncated (SB10AD's own estimate is off by percents);
+* **per-plant cache**: scaling, frequency data, full-order controllers, the
+  bound and the starts of each (order, seed) are computed once per plant
+  object; the compiled CasADi solvers once per problem shape (:mod:`._fo_nlp`);
+* **warm-started re-solves**: after a refinement IPOPT restarts from the
+  previous primal-dual point with a small barrier parameter (5-10 iterations
+  instead of 20-30); IPOPT uses ``mu_strategy = adaptive`` and a small base
+  grid (16 samples; the refinement adds the peaks);
+* the refinement stops when the dense-grid peak has not decreased by 1e-4 for
+  3 re-solves (static gains chase a moving sharp peak) and keeps the best
+  round; a re-solve whose true peak jumped far above the best one restarts
+  from the best point; starts whose own gamma is twice a converged design's
+  are skipped, identical starts run once.
+
 .. warning::
    On the paper's plant gamma is set by the actuator (~21 Hz) and the
    virtual-structure (~42 kHz) dynamics, not by the 50-1000 Hz control band,
@@ -58,6 +81,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 
 import control as ct
@@ -121,7 +145,9 @@ class FixedOrderOptions:
         IPOPT options merged onto :data:`IPOPT_DEFAULTS` (names with or without
         the ``"ipopt."`` prefix); unknown names raise ParameterError.
     nfreq : int
-        Number of base frequency samples (log-spaced, plus w = 0), >= 8.
+        Number of base frequency samples (log-spaced, plus w = 0), >= 8
+        (default 16: the NLP's cost per iteration is proportional to the
+        number of samples, and the adaptive refinement adds the peaks).
     nrefine : int
         Number of refinement sample slots, >= 2.
     refine_rtol : float
@@ -131,6 +157,13 @@ class FixedOrderOptions:
         Re-solves per start (default 12).
     rtol : float
         Relative accuracy of the :func:`~hinf_casadi.hinf_norm` certificate.
+    exit_rtol : float
+        Early exit: a start (and the whole search) stops as soon as its
+        certified gamma is within this relative distance of the full-order
+        lower bound (default 2e-5; see :func:`fixed_order_synthesis`).
+    warm_start : bool
+        Re-solve after a refinement of the samples with IPOPT warm-started
+        from the previous primal-dual point (default True).
     time_limit : float or None
         Wall-time budget (s): no new start is begun after it. ``None`` (default)
         keeps the result deterministic for a seed; a limit makes it depend on
@@ -145,11 +178,13 @@ class FixedOrderOptions:
     init: object = None
     scaling: dict | None = None
     ipopt: dict = field(default_factory=dict)
-    nfreq: int = 48
-    nrefine: int = 16
+    nfreq: int = 16
+    nrefine: int = 12
     refine_rtol: float = 1e-5
     max_refinements: int = 12
     rtol: float = 1e-6
+    exit_rtol: float = 2e-5
+    warm_start: bool = True
     time_limit: float | None = None
 
     @classmethod
@@ -168,6 +203,8 @@ class FixedOrderOptions:
         o = cls(**opts)
         if not isinstance(o.strictly_proper, (bool, np.bool_)):
             raise ParameterError(f"strictly_proper = {o.strictly_proper!r}; allowed: True/False")
+        if not isinstance(o.warm_start, (bool, np.bool_)):
+            raise ParameterError(f"warm_start = {o.warm_start!r}; allowed: True/False")
         if o.max_pole_hz is not None:
             v.positive("max_pole_hz", o.max_pole_hz, "Hz")
         for name, lo in (("starts", 1), ("restarts", 0), ("nfreq", 8), ("nrefine", 2),
@@ -177,6 +214,7 @@ class FixedOrderOptions:
                 raise ParameterError(f"{name} = {val!r}; allowed: an integer >= {lo}")
         v.in_range("refine_rtol", o.refine_rtol, 0.0, 0.1, lo_open=True)
         v.in_range("rtol", o.rtol, 1e-12, 0.1)
+        v.in_range("exit_rtol", o.exit_rtol, 0.0, 0.1)
         if o.time_limit is not None:
             v.positive("time_limit", o.time_limit, "s")
         try:
@@ -252,25 +290,6 @@ def _sigma_dense(prob, st, theta, omegas, betas):
     return out
 
 
-def _full_order_gamma(prob, controllers) -> float:
-    """Smallest dense-grid closed-loop gamma of the (stable) full-order controllers."""
-    best = math.inf
-    for A, B, C, D in controllers:
-        try:
-            Acl = _closed_loop_A(prob.pf.loop, A, B, C, D)
-            if Acl.size and np.linalg.eigvals(Acl).real.max() >= 0:
-                continue
-            K = ct.ss(A, B, C, D)
-            from ..lft import freqresp
-
-            Kjw = freqresp(K, prob.dense)
-            s = prob.pf.sigma_max(prob.pf.closed_loop_response(prob.Gdense, Kjw))
-            best = min(best, float(s.max()))
-        except (np.linalg.LinAlgError, ValueError):
-            continue
-    return best
-
-
 def _start_quality(prob, st, theta, omegas, betas):
     """(stable, dense-grid gamma) of a start."""
     Ak, Bk, Ck, Dk = realization(st, theta, omegas, betas)
@@ -302,6 +321,10 @@ def _initial_ref_slots(prob, st, theta, omegas, betas):
 #: when IPOPT fails from a start (a larger weight regularizes the flat directions of
 #: high-order controllers, a smaller one biases the optimum less); see _fo_nlp
 PROX_LADDER = (1e-5, 1e-3, 1e-1)
+#: refinement stops when the dense-grid peak has not decreased for this many re-solves
+STALL_ROUNDS = 3
+#: ... where "decreased" means by more than this relative amount
+STALL_RTOL = 1e-4
 
 
 def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
@@ -353,10 +376,18 @@ def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
             return cand
         g0s = _sigma_dense(prob, st, theta, omegas, betas)
         t = (g0s / prob.gamma_ref) ** 2 * (1 + 1e-6)
+    # lowest dense-grid peak so far (the start's included): value, theta, t, solve index
+    g_start = math.sqrt(t / (1 + 1e-6)) * prob.gamma_ref if math.isfinite(t) else math.inf
+    best_top = [g_start, theta.copy(), t, 0]
+    warm = None   # (lam_x, lam_g) for a warm-started re-solve
     while True:
         x0 = np.concatenate([theta / scale, [t]])
         p = _params(prob, nlp, scale, omegas, betas, freqs, theta / scale, PROX_LADDER[rung])
-        x, lam_x, lam_g, f, stats = nlp.solve(x0, p)
+        if warm is not None and opts.warm_start:
+            x, lam_x, lam_g, f, stats = nlp.solve(x0, p, warm[0], warm[1])
+        else:
+            x, lam_x, lam_g, f, stats = nlp.solve(x0, p)
+        warm = None
         nsolve += 1
         prob.solves += 1
         iters += int(stats.get("iter_count", 0))
@@ -371,6 +402,8 @@ def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
                 status = st_now
                 theta = x[:nt] * scale
                 t = float(x[-1])
+            elif best_top[3] > 0:
+                theta, t = best_top[1], best_top[2]   # the best accepted round
             break
         status = st_now
         accepted = True
@@ -382,6 +415,27 @@ def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
         peaks = prob.pf.local_maxima(st, theta, omegas, betas, prob.dense, prob.Gdense,
                                      top=max(4, opts.nrefine // 2))
         new = [(w, sv) for w, sv in peaks if sv > tol]
+        top = peaks[0][1] if peaks else g_nlp
+        jumped = top > 2.0 * best_top[0]
+        if top < best_top[0] * (1 - STALL_RTOL):
+            best_top[:] = [top, theta.copy(), t, nsolve]
+        elif top < best_top[0]:
+            best_top[:3] = [top, theta.copy(), t]
+        elif nsolve - best_top[3] >= STALL_ROUNDS and not jumped:
+            # the dense-grid peak has not decreased for STALL_ROUNDS re-solves: the samples
+            # chase a moving sharp peak (typical of static gains); keep the best round
+            theta, t = best_top[1], best_top[2]
+            cert = None
+            break
+        if prob.exit_level > 0 and peaks and peaks[0][1] <= prob.exit_level:
+            # the dense-grid peak is at the full-order lower bound: certify, and stop
+            # if the certificate agrees (no refinement can lower gamma meaningfully)
+            cert = _certify(prob, st, theta, omegas, betas)
+            if cert["stable"] and cert["certified"] and cert["gamma"] <= prob.exit_level:
+                break
+            if cert["stable"] and cert["certified"] and \
+                    math.isfinite(cert["omega_scaled"]) and cert["omega_scaled"] > 0:
+                new = new or [(cert["omega_scaled"], cert["gamma"])]
         if not new:
             cert = _certify(prob, st, theta, omegas, betas)
             if cert["stable"] and cert["certified"] and cert["gamma"] > tol and \
@@ -394,9 +448,22 @@ def _solve_start(prob: _Problem, st, theta0, omegas, betas, label):
         nref += 1
         cert = None
         order = sorted(range(opts.nrefine), key=lambda i: lam_s[nbase + i])
-        for (w, _sv), i in zip(new[:opts.nrefine], order, strict=False):
+        # overwrite only slots whose constraint is inactive (an active sample that is
+        # dropped lets the level fall and the refinement cycle); at least the top peak
+        lam_ref = max(float(lam_s.max()), 1e-300)
+        nfree = sum(1 for i in order if lam_s[nbase + i] <= 1e-6 * lam_ref)
+        lam_g_next = lam_g.copy()
+        for (w, _sv), i in zip(new[:max(1, nfree)], order, strict=False):
             freqs[nbase + i] = float(w)
+            j0 = samp.start + (nbase + i) * nper
+            lam_g_next[j0:j0 + nper] = 0.0     # a new sample starts with no multiplier
         t = max(t, (max(sv for _, sv in new) / prob.gamma_ref) ** 2) * (1 + 1e-9)
+        warm = (lam_x, lam_g_next)
+        if jumped:
+            warm = None
+            # the solve went to a point whose true peak (between the samples) is far above
+            # the best one seen: re-solve with the new samples from the best point instead
+            theta, t = best_top[1].copy(), max(best_top[2], (best_top[0] / prob.gamma_ref) ** 2)
     if cert is None:
         cert = _certify(prob, st, theta, omegas, betas)
     prob.iterations += iters
@@ -543,6 +610,90 @@ def _starts(prob: _Problem, seed):
     return out, rng
 
 
+# --------------------------------------------------------------------------- per-plant cache
+
+
+@dataclass
+class _Setup:
+    """Per-plant data shared by every order, seed and start (cached, see _plant_setup)."""
+
+    plant: GeneralizedPlant
+    scaled: GeneralizedPlant
+    scaling: object
+    pf: PlantFreq
+    fulls: tuple
+    base: np.ndarray
+    dense: np.ndarray
+    Gdense: tuple
+    gamma_lb: float
+    starts: dict = field(default_factory=dict)
+
+
+_SETUPS: OrderedDict = OrderedDict()
+_SETUPS_SIZE = 8
+
+
+def _gamma_bounds(scaled: GeneralizedPlant) -> tuple:
+    """Full-order optimum bracket (lo, hi) by Riccati bisection; (0, None) if unavailable.
+
+    No controller of *any* order reaches a closed-loop norm below the
+    full-order optimum, so a certified fixed-order gamma within ``exit_rtol``
+    of this bound cannot be improved by further starts or refinements. The
+    bisection's infeasible end is used (a lower bound up to the Riccati test's
+    own tolerance); singular plants (no Riccati solution) give 0: no early exit.
+    """
+    from .full_order import riccati_gamma_opt
+
+    try:
+        lo, _hi, _it, _reason = riccati_gamma_opt(scaled.blocks(), rtol=1e-6)
+    except Exception:  # noqa: BLE001 -- any failure of the test: no bound, no early exit
+        return 0.0, None
+    if not (math.isfinite(lo) and lo > 0 and math.isfinite(_hi)):
+        return 0.0, None
+    return float(lo), float(_hi)
+
+
+def _plant_setup(plant: GeneralizedPlant, opts: FixedOrderOptions) -> _Setup:
+    """Scaled plant, its frequency data, full-order controllers and the gamma lower bound.
+
+    Cached per plant *object* (identity) and the options they depend on
+    (``scaling``, ``levels``, ``nfreq``), so repeated designs on one plant (all
+    orders, several seeds) pay for this once. Plants are frozen dataclasses;
+    the cache holds a reference, so an id is never reused while cached.
+    """
+    key = (id(plant), repr(sorted((opts.scaling or {}).items())), opts.levels, opts.nfreq)
+    su = _SETUPS.get(key)
+    if su is not None and su.plant is plant:
+        _SETUPS.move_to_end(key)
+        return su
+    gs, sc = scale_plant(plant, **(opts.scaling or {}))
+    pf = PlantFreq.from_plant(gs)
+    A = pf.blocks[0]
+    scale_a = max(1.0, float(np.abs(A).max()) if A.size else 1.0)
+    bad = [lam for lam in pf.fixed_modes if lam.real >= -1e-12 * max(1.0, abs(lam))]
+    if bad:
+        raise SynthesisError(
+            f"mode(s) {[complex(b * sc.time_scale) for b in bad]} rad/s are not in the loop "
+            "u -> y' (uncontrollable or unobservable) and not stable: no controller of any "
+            "order stabilizes the plant", status="unstabilizable")
+    lb, ub = _gamma_bounds(gs)
+    fulls = full_order_controllers(gs, opts.levels, ub)
+    wlo, whi = pf.wmin, pf.wmax
+    base = base_grid(wlo, whi, opts.nfreq)
+    # the plant's own resonances are sharp: sample them
+    lam = np.linalg.eigvals(A) if A.size else np.array([])
+    res = sorted({round(float(abs(x)), 12) for x in lam if abs(x) > 1e-12 * scale_a})
+    base = np.unique(np.concatenate([base, np.asarray(res, dtype=float)]))
+    if A.size and np.linalg.cond(A) > 1e12:
+        base = base[base > 0]  # a pole at s = 0: no sample at w = 0
+    dense = np.logspace(math.log10(wlo) - 3, math.log10(whi) + 3, 1500)
+    su = _Setup(plant, gs, sc, pf, fulls, base, dense, pf.response(dense), lb)
+    _SETUPS[key] = su
+    while len(_SETUPS) > _SETUPS_SIZE:
+        _SETUPS.popitem(last=False)
+    return su
+
+
 # --------------------------------------------------------------------------- entry point
 
 
@@ -575,7 +726,7 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         ``max_pole_hz``, ``starts``, ``restarts``, ``levels``, ``init``,
         ``scaling``, ``ipopt`` (dict merged onto :data:`IPOPT_DEFAULTS`),
         ``nfreq``, ``nrefine``, ``refine_rtol``, ``max_refinements``, ``rtol``,
-        ``time_limit``; ``method`` may be ``"casadi"`` or ``"auto"``.
+        ``exit_rtol``, ``warm_start``, ``time_limit``; ``method`` may be ``"casadi"`` or ``"auto"``.
 
     Returns
     -------
@@ -604,6 +755,12 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
     structure (~42 kHz) dynamics, not by the 50-1000 Hz band: compare designs
     also by :func:`~hinf_casadi.peak_reduction`.
 
+    Early exit: the full-order optimum (Riccati bisection, cached per plant,
+    reported as ``settings["gamma_lower_bound"]``) bounds every order's gamma
+    from below; a start whose certified gamma is within ``exit_rtol`` of it
+    ends the search. Per-plant data are cached by plant identity, so
+    repeated calls on one plant object are faster than the first.
+
     Examples
     --------
     >>> import hinf_casadi as hc
@@ -627,58 +784,58 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         raise ParameterError(f"seed = {seed!r}; allowed: an integer >= 0 or None")
     opts = FixedOrderOptions.from_kwargs(options)
     ipopt_items = validate_ipopt_options(opts.ipopt)
-    gs, sc = scale_plant(plant, **(opts.scaling or {}))
-    pf = PlantFreq.from_plant(gs)
-    A = pf.blocks[0]
-    scale_a = max(1.0, float(np.abs(A).max()) if A.size else 1.0)
-    bad = [lam for lam in pf.fixed_modes if lam.real >= -1e-12 * max(1.0, abs(lam))]
-    if bad:
-        raise SynthesisError(
-            f"mode(s) {[complex(b * sc.time_scale) for b in bad]} rad/s are not in the loop "
-            "u -> y' (uncontrollable or unobservable) and not stable: no controller of any "
-            "order stabilizes the plant", status="unstabilizable")
-    fulls = full_order_controllers(gs, opts.levels)
-    # gamma_ref: the full-order estimate (the NLP's t is then ~1 at the optimum)
-    g_est = fulls[1]
-    nfreq = opts.nfreq
-    wlo, whi = pf.wmin, pf.wmax
-    base = base_grid(wlo, whi, nfreq)
-    # the plant's own resonances are sharp: sample them
-    lam = np.linalg.eigvals(A) if A.size else np.array([])
-    res = sorted({round(float(abs(x)), 12) for x in lam if abs(x) > 1e-12 * scale_a})
-    base = np.unique(np.concatenate([base, np.asarray(res, dtype=float)]))
-    if A.size and np.linalg.cond(A) > 1e12:
-        base = base[base > 0]  # a pole at s = 0: no sample at w = 0
-    dense = np.logspace(math.log10(wlo) - 3, math.log10(whi) + 3, 1500)
+    su = _plant_setup(plant, opts)
+    gs, sc, pf, fulls, g_est = su.scaled, su.scaling, su.pf, su.fulls, su.fulls[1]
     prob = _Problem(plant, gs, sc, pf, order, opts, ipopt_items,
-                    float(g_est) if math.isfinite(g_est) else 1.0, base, dense,
-                    pf.response(dense),
+                    float(g_est) if math.isfinite(g_est) else 1.0, su.base, su.dense,
+                    su.Gdense,
                     (0.0 if opts.max_pole_hz is None else
                      sc.time_scale / (2 * math.pi * opts.max_pole_hz)), t0)
     prob.fulls = fulls
-    prob.gamma_full = _full_order_gamma(prob, fulls[0])
-    starts, rng = _starts(prob, seed)
+    prob.gamma_full = su.gamma_lb
+    prob.exit_level = su.gamma_lb * (1 + opts.exit_rtol) if su.gamma_lb > 0 else 0.0
+    skey = (order, int(seed), bool(opts.strictly_proper))
+    if opts.init is None and skey in su.starts:
+        starts, rng_state = su.starts[skey]
+        rng = np.random.default_rng()
+        rng.bit_generator.state = rng_state
+    else:
+        starts, rng = _starts(prob, seed)
+        if opts.init is None:
+            su.starts[skey] = (starts, rng.bit_generator.state)
     if not math.isfinite(g_est):
         finite = [s[6] for s in starts if math.isfinite(s[6])]
         prob.gamma_ref = min(finite) if finite else 1.0
     cands = []
-    plan = [(s[0], s[1], s[2], s[3], s[4]) for s in starts[:opts.starts]]
+    plan = []
+    for s_ in starts:
+        # identical starts (e.g. equal DC gains of several full-order controllers) are run once
+        if len(plan) >= opts.starts:
+            break
+        if any(p_[1] == s_[1] and np.allclose(p_[2], s_[2], rtol=1e-9, atol=1e-12)
+               for p_ in plan):
+            continue
+        plan.append((s_[0], s_[1], s_[2], s_[3], s_[4]))
     best_start = starts[0]
     for r in range(opts.restarts):
         sigma = 0.1 * (r + 1)
         plan.append((f"random restart {r + 1} (sigma = {sigma:g}) of: {best_start[0]}",
                      best_start[1], _perturb(rng, best_start[2], sigma), best_start[3],
                      best_start[4]))
-    g_full = prob.gamma_full
     for label, st, theta, om, be in plan:
         if opts.time_limit is not None and cands and \
                 time.perf_counter() - t0 > opts.time_limit:
             break
+        done = [c["gamma"] for c in cands if c["stable"] and c["certified"]
+                and c["status"] in _OK_STATUS]
+        g_start = next((s_[6] for s_ in starts if s_[2] is theta), None)
+        if done and g_start is not None and g_start > 2.0 * min(done):
+            continue  # a start twice as bad as a converged design: not worth its solves
         c = _solve_start(prob, st, theta, om, be, label)
         cands.append(c)
         if c["stable"] and c["certified"] and c["status"] in _OK_STATUS and \
-                c["gamma"] <= g_full * (1 + 1e-4):
-            break  # as good as the full-order controller: no start can do better
+                c["gamma"] <= prob.exit_level:
+            break  # at the full-order lower bound: no start can do better
     ok = [c for c in cands if c["stable"] and c["certified"] and c["status"] in _OK_STATUS]
     good = [c for c in cands if c["stable"] and c["certified"]]
     settings = {
@@ -689,7 +846,8 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
                     "y_scale": sc.y_scale.tolist()},
         "parametrization": "parallel normalized second-order sections (see _fo_param)",
         "full_order": {"gamma_est": g_est, "note": fulls[2], "count": len(fulls[0])},
-        "nsamples": int(base.size + opts.nrefine),
+        "nsamples": int(prob.base.size + opts.nrefine),
+        "gamma_lower_bound": prob.gamma_full,
         "solves": prob.solves,
         "starts": [{"start": c["start"], "start_gamma": c["start_gamma"],
                     "gamma_nlp": c["gamma_nlp"], "gamma": c["gamma"], "stable": c["stable"],
