@@ -130,9 +130,11 @@ class FixedOrderOptions:
     starts : int
         Number of balanced-truncation starts refined by IPOPT (the best ones by
         their own gamma), >= 1. Default 2.
-    restarts : int
+    restarts : int or None
         Additional seeded random restarts (perturbations of the best start),
-        >= 0. Default 1.
+        >= 0. Default ``None``: 1, except 0 for a single-input single-output
+        static gain, whose one coordinate is already started from every
+        full-order controller's D_K and DC gain.
     levels : tuple of float
         Relative back-offs delta of the full-order controllers that are
         truncated (gamma = (1 + delta) gamma_est).
@@ -173,7 +175,7 @@ class FixedOrderOptions:
     strictly_proper: bool = False
     max_pole_hz: float | None = None
     starts: int = 2
-    restarts: int = 1
+    restarts: int | None = None
     levels: tuple = DEFAULT_LEVELS
     init: object = None
     scaling: dict | None = None
@@ -210,6 +212,8 @@ class FixedOrderOptions:
         for name, lo in (("starts", 1), ("restarts", 0), ("nfreq", 8), ("nrefine", 2),
                          ("max_refinements", 0)):
             val = getattr(o, name)
+            if name == "restarts" and val is None:
+                continue
             if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
                 raise ParameterError(f"{name} = {val!r}; allowed: an integer >= {lo}")
         v.in_range("refine_rtol", o.refine_rtol, 0.0, 0.1, lo_open=True)
@@ -817,7 +821,10 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
             continue
         plan.append((s_[0], s_[1], s_[2], s_[3], s_[4]))
     best_start = starts[0]
-    for r in range(opts.restarts):
+    n_restarts = opts.restarts
+    if n_restarts is None:
+        n_restarts = 0 if order == 0 and gs.ncon * gs.nmeas == 1 else 1
+    for r in range(n_restarts):
         sigma = 0.1 * (r + 1)
         plan.append((f"random restart {r + 1} (sigma = {sigma:g}) of: {best_start[0]}",
                      best_start[1], _perturb(rng, best_start[2], sigma), best_start[3],
