@@ -43,3 +43,16 @@ def in_range(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=F
         rb = ")" if hi_open else "]"
         raise ParameterError(f"{name} = {x!r}; allowed range: {lb}{lo}, {hi}{rb}")
     return x
+
+
+def band_hz(band) -> tuple[float, float]:
+    """A frequency band (f1, f2) in Hz with 0 < f1 < f2 < inf."""
+    try:
+        f1, f2 = band
+    except (TypeError, ValueError):
+        raise ParameterError(f"band = {band!r}; allowed: a pair (f1, f2) in Hz") from None
+    f1 = positive("band[0] (f1)", f1, "Hz")
+    f2 = positive("band[1] (f2)", f2, "Hz")
+    if f2 <= f1:
+        raise ParameterError(f"band = ({f1!r}, {f2!r}) Hz; allowed: 0 < f1 < f2 < inf")
+    return f1, f2

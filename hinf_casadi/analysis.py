@@ -17,7 +17,6 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from . import _validate as v
-from .exceptions import ParameterError
 from .lft import freqresp, lower_lft
 from .models import ProofMassActuator, actual_system
 from .plant import GeneralizedPlant
@@ -165,14 +164,7 @@ def peak_reduction(structure, actuator: ProofMassActuator, controller,
     >>> round(r.peak_frequency_hz), r.reduction_db
     (146, 0.0)
     """
-    try:
-        f1, f2 = band
-    except (TypeError, ValueError):
-        raise ParameterError(f"band = {band!r}; allowed: a pair (f1, f2) of Hz") from None
-    f1 = v.positive("band[0] (f1)", f1, "Hz")
-    f2 = v.positive("band[1] (f2)", f2, "Hz")
-    if f2 <= f1:
-        raise ParameterError(f"band = ({f1!r}, {f2!r}) Hz; allowed: 0 < f1 < f2")
+    f1, f2 = v.band_hz(band)
     ol = open_loop(structure, actuator)
     cl = closed_loop(structure, actuator, controller)
     fpk, gol = _peak_in_band(ol, f1, f2)

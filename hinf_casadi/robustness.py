@@ -667,15 +667,7 @@ def _grid_field(perf, key, shape, factor=1.0):
 
 
 def _band(band):
-    try:
-        f1, f2 = band
-    except (TypeError, ValueError):
-        raise ParameterError(f"band = {band!r}; allowed: a pair (f1, f2) in Hz") from None
-    f1 = v.positive("band[0] (f1)", f1, "Hz")
-    f2 = v.positive("band[1] (f2)", f2, "Hz")
-    if f2 <= f1:
-        raise ParameterError(f"band = ({f1!r}, {f2!r}) Hz; allowed: 0 < f1 < f2 < inf")
-    return (f1, f2)
+    return v.band_hz(band)
 
 
 #: db: Table 2 reduction at the open-loop peak; w_ol: that peak (rad/s); ratio: in-band
