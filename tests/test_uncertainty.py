@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hinf_casadi as hc
 from hinf_casadi.uncertainty import vco_state_space_u_to_av, weight_state_space
@@ -122,3 +124,17 @@ def test_eq11_polynomial_form(actuator, vs, uncertainty, rng):
 def test_cv_must_be_zero(actuator):
     with pytest.raises(hc.ParameterError, match="c_v = 0"):
         hc.nominal_tf(actuator, hc.VirtualStructure(1e-5, 7e5, 1.0))
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(dk=st.floats(-1, 1), dc=st.floats(-1, 1), log_f=st.floats(0, 5),
+       frac_k=st.floats(0.01, 0.95), frac_c=st.floats(0.01, 0.95))
+def test_eq11_identity_property(dk, dc, log_f, frac_k, frac_c):
+    """Property form of eq (11) over every error box size up to 95 % (hypothesis, derandomized)."""
+    actuator, vs = hc.ProofMassActuator.paper(), hc.VirtualStructure.paper()
+    unc = hc.ActuatorUncertainty.fraction(actuator, frac_k, frac_c)
+    P, W = hc.nominal_tf(actuator, vs), hc.weight_tf(actuator, vs, unc)
+    s = 1j * TWO_PI * 10**log_f
+    direct = _direct(unc.actual(actuator, dk, dc), vs, s)
+    rhs = _poly_eval(P, s) / (1 + dc * _poly_eval(W[0, 0], s) + dk * _poly_eval(W[1, 0], s))
+    assert abs(direct - rhs) <= 1e-9 * abs(direct)
