@@ -3,16 +3,19 @@
 Full-order central controllers at several levels gamma = (1 + delta) gamma_est
 (SLICOT SB10AD, Glover-Doyle formulas, on the scaled plant; a singular plant
 is first regularized by :func:`~hinf_casadi.synthesis.full_order.regularize`)
-are reduced to order k by square-root balanced truncation of their stable
-part (the unstable part, if any, is kept). Which full-order controller is
-truncated matters (the truncations' gamma differ by several 0.1 %), so every
-level gives a candidate start.
+are reduced to order k by :func:`hinf_casadi.reduction.balanced_truncation`
+(square-root method on the stable part; the unstable part, if any, is kept).
+Which full-order controller is truncated matters (the truncations' gamma
+differ by several 0.1 %), so every level gives a candidate start.
 """
 
 from __future__ import annotations
 
+import control as ct
 import numpy as np
-import scipy.linalg as sl
+
+from ..exceptions import ParameterError
+from ..reduction import balanced_truncation as _reduce
 
 __all__ = ["full_order_controllers", "balanced_truncation", "DEFAULT_LEVELS"]
 
@@ -70,63 +73,23 @@ def full_order_controllers(scaled_plant, levels=DEFAULT_LEVELS, gamma_est=None):
     return out, float("nan"), "SB10AD failed on the plant and its regularizations"
 
 
-def _stable_unstable_split(A, B, C, margin=0.0):
-    """Additive decomposition K = K_s + K_u (real Schur + Sylvester)."""
-    n = A.shape[0]
-    T, Z, ns = sl.schur(A, output="real", sort=lambda x, y: x < margin)
-    if ns in (0, n):
-        return (A, B, C) if ns == n else None, (None if ns == n else (A, B, C))
-    A11, A12, A22 = T[:ns, :ns], T[:ns, ns:], T[ns:, ns:]
-    X = sl.solve_sylvester(A11, -A22, -A12)   # A11 X - X A22 = -A12
-    Bz = Z.T @ B
-    Cz = C @ Z
-    B1 = Bz[:ns] - X @ Bz[ns:]
-    B2 = Bz[ns:]
-    C1 = Cz[:, :ns]
-    C2 = Cz[:, :ns] @ X + Cz[:, ns:]
-    return (A11, B1, C1), (A22, B2, C2)
-
-
-def _sqrt_psd(M):
-    M = 0.5 * (M + M.T)
-    w, V = np.linalg.eigh(M)
-    w = np.clip(w, 0.0, None)
-    return V * np.sqrt(w)[None, :]
-
-
 def balanced_truncation(A, B, C, D, k):
-    """Order-k balanced truncation (square-root method) of (A, B, C, D); unstable part kept.
+    """Order-k balanced truncation of scaled-coordinate matrices; unstable part kept.
 
-    Returns (Ar, Br, Cr, Dr) or ``None`` when k is smaller than the number of
-    unstable poles.
+    A thin adapter around :func:`hinf_casadi.reduction.balanced_truncation`
+    (already in scaled coordinates, so ``scaling=False``). Returns
+    (Ar, Br, Cr, Dr), or ``None`` when the truncation does not exist (k below
+    the number of unstable poles, inseparable spectra, too few nonzero Hankel
+    singular values). k = 0 gives the feed-through D_K.
     """
     A = np.asarray(A, dtype=float)
-    n = A.shape[0]
-    if k >= n:
+    D = np.asarray(D, dtype=float)
+    if k >= A.shape[0]:
         return A, B, C, D
     if k == 0:
         return np.zeros((0, 0)), np.zeros((0, B.shape[1])), np.zeros((C.shape[0], 0)), D
-    stab, unst = _stable_unstable_split(A, B, C)
-    nu = 0 if unst is None else unst[0].shape[0]
-    if k < nu:
+    try:
+        Kr = _reduce(ct.ss(A, B, C, D), k, scaling=False)
+    except ParameterError:
         return None
-    parts = []
-    if stab is not None and k - nu > 0:
-        As, Bs, Cs = stab
-        P = sl.solve_continuous_lyapunov(As, -Bs @ Bs.T)
-        Q = sl.solve_continuous_lyapunov(As.T, -Cs.T @ Cs)
-        Lp, Lq = _sqrt_psd(P), _sqrt_psd(Q)
-        U, s, Vt = np.linalg.svd(Lq.T @ Lp)
-        r = k - nu
-        s_r = s[:r]
-        if np.any(s_r <= 1e-300):
-            return None
-        Tl = Lp @ Vt[:r].T / np.sqrt(s_r)[None, :]
-        Tr = (U[:, :r] / np.sqrt(s_r)[None, :]).T @ Lq.T
-        parts.append((Tr @ As @ Tl, Tr @ Bs, Cs @ Tl))
-    if unst is not None:
-        parts.append(unst)
-    Ar = sl.block_diag(*[p[0] for p in parts])
-    Br = np.vstack([p[1] for p in parts])
-    Cr = np.hstack([p[2] for p in parts])
-    return Ar, Br, Cr, np.asarray(D, dtype=float)
+    return tuple(np.asarray(M, dtype=float) for M in (Kr.A, Kr.B, Kr.C, Kr.D))
