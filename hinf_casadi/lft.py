@@ -3,6 +3,8 @@ on stiff plants (private helpers shared by synthesis, certificate and analysis).
 
 from __future__ import annotations
 
+import math
+
 import control as ct
 import numpy as np
 
@@ -87,28 +89,40 @@ def balance_states(A, B, C, sweeps=50, max_log2=60):
     """Diagonal power-of-two T balancing rows/columns of [[A, B], [C, 0]] over states.
 
     Osborne-type sweeps on the state indices only (inputs and outputs keep
-    their scale); each factor is clamped to 2**+-max_log2 so that a state
-    weakly coupled to the ports cannot drift without bound.
+    their scale, so the transfer function is unchanged and, T being a power
+    of two, the balanced realization is *exactly* equivalent); each factor is
+    clamped to 2**+-max_log2 so that a state weakly coupled to the ports
+    cannot drift without bound. Returns (A~, B~, C~, t) with x = diag(t) x~.
     """
     n = A.shape[0]
     lt = np.zeros(n)
-    A, B, C = A.copy(), B.copy(), C.copy()
+    A, B, C = (np.array(M, dtype=float) for M in (A, B, C))
+    # squared off-diagonal row/column sums, updated in place as states are rescaled
+    A2 = A * A
+    np.fill_diagonal(A2, 0.0)
+    rb = np.sum(B * B, axis=1)
+    cc = np.sum(C * C, axis=0)
     for _ in range(sweeps):
         changed = False
         for i in range(n):
-            r = np.sqrt(np.sum(np.delete(A[i], i) ** 2) + np.sum(B[i] ** 2))
-            c = np.sqrt(np.sum(np.delete(A[:, i], i) ** 2) + np.sum(C[:, i] ** 2))
-            if r == 0 or c == 0 or not np.isfinite(r * c):
+            r = A2[i].sum() + rb[i]
+            c = A2[:, i].sum() + cc[i]
+            if not (r > 0.0 and c > 0.0 and math.isfinite(r * c)):
                 continue
-            step = np.round(0.5 * np.log2(r / c))
-            step = np.clip(lt[i] + step, -max_log2, max_log2) - lt[i]
-            if step != 0:
+            step = round(0.25 * math.log2(r / c))
+            step = int(min(max(lt[i] + step, -max_log2), max_log2) - lt[i])
+            if step:
                 f = 2.0**step
+                f2 = f * f
                 # x_i = f x~_i : row i of A, B divided by f, column i of A, C times f
                 A[i, :] /= f
                 A[:, i] *= f
                 B[i, :] /= f
                 C[:, i] *= f
+                A2[i, :] /= f2
+                A2[:, i] *= f2
+                rb[i] /= f2
+                cc[i] *= f2
                 lt[i] += step
                 changed = True
         if not changed:

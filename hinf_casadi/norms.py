@@ -81,6 +81,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .exceptions import CertificateError, ParameterError
+from .lft import balance_states
 
 __all__ = ["NormCertificate", "hinf_norm", "hinf_norm_certificate"]
 
@@ -188,44 +189,6 @@ def _as_statespace(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
             raise ParameterError(f"sys.{name} contains non-finite entries")
         mats.append(arr)
     return tuple(mats)
-
-
-def _balance_states(A, B, C, sweeps=60):
-    """Power-of-two diagonal T (x = T x~) balancing rows/columns of [[A, B], [C, 0]].
-
-    Osborne sweeps over the state indices only; inputs and outputs keep their
-    scale, so the transfer function is unchanged and, T being a power of two,
-    the scaled realization is *exactly* equivalent to the given one.
-    """
-    n = A.shape[0]
-    A, B, C = A.copy(), B.copy(), C.copy()
-    A2 = A * A
-    np.fill_diagonal(A2, 0.0)
-    rb = np.sum(B * B, axis=1)
-    cc = np.sum(C * C, axis=0)
-    for _ in range(sweeps):
-        changed = False
-        for i in range(n):
-            r = A2[i].sum() + rb[i]
-            c = A2[:, i].sum() + cc[i]
-            if not (r > 0.0 and c > 0.0 and math.isfinite(r * c)):
-                continue
-            step = round(0.25 * math.log2(r / c))
-            if step:
-                f = 2.0**step
-                f2 = f * f
-                A[i, :] /= f
-                A[:, i] *= f
-                B[i, :] /= f
-                C[:, i] *= f
-                A2[i, :] /= f2
-                A2[:, i] *= f2
-                rb[i] /= f2
-                cc[i] *= f2
-                changed = True
-        if not changed:
-            break
-    return A, B, C
 
 
 def _smax(G):
@@ -455,7 +418,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
     mags = np.abs(poles)
     nz = mags[mags > 1e3 * _EPS * max(1.0, float(mags.max()))]
     w0 = 2.0 ** round(0.5 * math.log2(float(nz.min() * nz.max()))) if nz.size else 1.0
-    As, Bs, Cs = _balance_states(A / w0, B / w0, C)
+    As, Bs, Cs, _ = balance_states(A / w0, B / w0, C, sweeps=60)
     ps = poles / w0
     # ---- step 1: stability
     tol = STABILITY_RTOL * np.abs(ps) + STABILITY_ATOL_EPS * _EPS * float(np.linalg.norm(As, 1))
