@@ -86,10 +86,13 @@ def main(argv=None) -> None:
           f"{'alpha*':>8s} {'f_crit':>8s}  +-50% box")
     print(f"{'':34s} {'':>14s} {'':>7s}  " + "       dB         %   " * len(ERRORS)
           + f"{'':>8s} {'[Hz]':>8s}")
+    # certified gamma on the plant each design is judged on: Controller 2 designs on the
+    # uncertainty plant, every Controller 1 (eps-regularized or not) on the singular plant
+    shown = {name: d.gamma if d.plant is g1 or d.plant is g2
+             else hc.hinf_norm(g1.closed_loop(d.controller))[0] for name, d, _, _ in rows}
     for name, d, cells, cert in rows:
-        gcl1 = hc.hinf_norm(g1.closed_loop(d.controller))[0] if d.plant is not g2 else d.gamma
         verdict = "certified" if cert.certified else "NOT certified"
-        print(f"{name:34s} {gcl1 if 'Controller 1' in name else d.gamma:14.2f} "
+        print(f"{name:34s} {shown[name]:14.2f} "
               f"{d.method:>7s}  " + "  ".join(_fmt(r) for r in cells)
               + f"  {cert.margin:7.3f} {cert.critical_frequency:8.2f}  {verdict}")
     print("alpha*: exact robust stability margin on the SDOF object (alpha* >= 1 certifies the "
@@ -98,9 +101,8 @@ def main(argv=None) -> None:
     print("Controller 1 gamma on the singular plant as eps -> 0 (LMI optimum "
           f"{c1.settings['gamma_lmi']:.2f}, certified LMI controller {c1.gamma:.2f})")
     for name, d, _, _ in rows[3:]:
-        g_sing = hc.hinf_norm(g1.closed_loop(d.controller))[0]
         print(f"  {name:30s} gamma(eps plant) = {d.gamma:.3f}   gamma(singular plant) = "
-              f"{g_sing:.3f}")
+              f"{shown[name]:.3f}")
 
     os.environ.setdefault("MPLBACKEND", "Agg")
     import matplotlib.pyplot as plt
