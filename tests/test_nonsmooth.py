@@ -85,8 +85,8 @@ def test_bfgs_never_returns_a_point_worse_than_its_start(seed):
 
 
 def test_polished_compleib_static_gain_is_never_worse_than_ipopt_alone():
-    """EB4 (20 states, SISO loop): IPOPT alone 2.3875, polished about 2.0564 (2026-12-18)."""
-    plant = compleib_data().plant("EB4")
+    """EB1 (10 states, SISO loop): IPOPT alone 4.788, polished 3.1225 (2026-12-18)."""
+    plant = compleib_data().plant("EB1")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", hc.HinfCasadiWarning)
         alone = fixed_order_synthesis(plant, 0, seed=0, nonsmooth=False)
@@ -102,5 +102,71 @@ def test_polished_compleib_static_gain_is_never_worse_than_ipopt_alone():
 
 def test_nonsmooth_option_is_validated():
     plant = _random_plant(np.random.default_rng(0))
-    with pytest.raises(hc.ParameterError, match="nonsmooth = 'yes'"):
+    with pytest.raises(hc.ParameterError,
+                       match="nonsmooth = .yes.; allowed: True, False or .only."):
         fixed_order_synthesis(plant, 0, nonsmooth="yes")
+
+
+def _decouplable_plant():
+    """z = x + u, y = x, x' = -x + w + u: K = -I makes z identically 0 (gamma* = 0)."""
+    eye, zero = np.eye(2), np.zeros((2, 2))
+    sys_ = ct.ss(-eye, np.hstack([eye, eye]), np.vstack([eye, eye]),
+                 np.block([[zero, eye], [zero, zero]]))
+    return GeneralizedPlant(sys_, nmeas=2, ncon=2, name="decouplable")
+
+
+def test_bfgs_stops_at_zero_and_at_a_given_lower_bound():
+    plant = _decouplable_plant()
+    f0 = _norm(plant)(np.zeros(4))[0]
+    assert f0 == pytest.approx(1.0, rel=1e-6)            # ||1 / (s + 1)||_inf
+    r = bfgs_static(_norm(plant), np.zeros((2, 2)), max_iter=500)
+    assert r.reason == "at zero" and r.gamma <= 1e-6 * f0
+    g_cert, _w = hc.hinf_norm(plant.closed_loop(ct.ss([], [], [], r.K)), rtol=1e-9)
+    assert g_cert <= 1.0001e-6 * f0
+    r = bfgs_static(_norm(plant), np.zeros((2, 2)), max_iter=500, floor=0.5)
+    assert r.reason == "at the lower bound" and r.gamma <= 0.5
+    assert r.iterations < bfgs_static(_norm(plant), np.zeros((2, 2)), max_iter=500).iterations
+
+
+@pytest.mark.parametrize("how", ["option", "gain count"])
+def test_bfgs_alone_runs_no_ipopt_and_certifies_its_result(how, monkeypatch):
+    """nonsmooth="only", or the default for gains above NONSMOOTH_ONLY_GAINS entries."""
+    from hinf_casadi.synthesis.fixed_order import search
+
+    plant = compleib_data().plant("AC15")                # 2 x 3 gain
+    kw = {"nonsmooth": "only"}
+    if how == "gain count":
+        monkeypatch.setattr(search, "NONSMOOTH_ONLY_GAINS", 5)
+        kw = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hc.HinfCasadiWarning)
+        d = fixed_order_synthesis(plant, 0, seed=0, **kw)
+    assert d.settings["solves"] == 0 and d.iterations == 0
+    assert d.settings["nonsmooth_iterations"] >= 1
+    assert d.solver_status.startswith(NONSMOOTH_STATUS)
+    starts = d.settings["starts"]
+    assert all(s["start"].startswith("nonsmooth BFGS") for s in starts)
+    assert d.gamma <= min(s["start_gamma"] for s in starts) * (1 + 1e-6)
+    cl = plant.closed_loop(d.controller)
+    assert np.linalg.eigvals(np.asarray(cl.A)).real.max() < 0
+    assert hc.hinf_norm(cl, rtol=1e-9)[0] == pytest.approx(d.gamma, rel=1e-6)
+    # AC15's published static value is 15.2 (hinfstruct); IPOPT + polish reach 15.169
+    assert d.gamma < 15.2 * 1.01
+
+
+def test_a_wrong_full_order_bound_is_dropped_not_trusted():
+    """EB4: the Riccati bisection on the scaled plant ends at 400.7, the LMI reaches 1.85.
+
+    A certified static gain below the "bound" disproves it: no early exit from it, a
+    note, ``gamma_lower_bound`` 0; the search then goes on to IPOPT's second start.
+    """
+    plant = compleib_data().plant("EB4")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hc.HinfCasadiWarning)
+        d = fixed_order_synthesis(plant, 0, seed=0)
+    assert d.settings["gamma_lower_bound"] == 0.0
+    assert any("lower bound" in w and "is wrong" in w for w in d.warnings)
+    assert sum(1 for s in d.settings["starts"] if s["status"] == "Solve_Succeeded") >= 2
+    assert hc.hinf_norm(plant.closed_loop(d.controller), rtol=1e-9)[0] == \
+        pytest.approx(d.gamma, rel=1e-6)
+    assert d.gamma < 2.1                # the bogus bound stopped the search at 2.39 before

@@ -183,10 +183,13 @@ class _SpectralAbscissa(ca.Callback):
         outputs d alpha / d theta_h, d alpha / d q) instead of alpha itself.
     """
 
-    def __init__(self, name, fA, fJ, nt, nq, jac=False, eps_rel=EPS_REL):
+    def __init__(self, name, fA, fJ, nt, nq, jac=False, eps_rel=EPS_REL, memo=None):
         ca.Callback.__init__(self)
         self.fA, self.fJ, self.nt, self.nq, self.jac = fA, fJ, nt, nq, jac
         self.eps_rel = eps_rel
+        # the last point's decomposition, shared with the Jacobian callback: IPOPT asks for
+        # alpha, its Jacobian and the Hessian's pattern at the same iterate
+        self.memo = {"key": None, "val": None} if memo is None else memo
         # CasADi holds callbacks by raw pointer: the Jacobian callback must stay referenced
         self._refs = []
         self.construct(name, {})
@@ -207,11 +210,17 @@ class _SpectralAbscissa(ca.Callback):
 
     def eig(self, th, q):
         """Eigen-decomposition of the closed-loop A: (lam, V, index of alpha, alpha)."""
-        A = np.asarray(self.fA(th, q), dtype=float)
-        lam, V = np.linalg.eig(A)
-        c = lam.real + self.eps_rel * np.abs(lam)
-        i = int(np.argmax(c))
-        return lam, V, i, float(c[i])
+        th_a = np.asarray(th, dtype=float)
+        q_a = np.asarray(q, dtype=float)
+        key = (th_a.tobytes(), q_a.tobytes())
+        if self.memo["key"] != key:
+            A = np.asarray(self.fA(th_a, q_a), dtype=float)
+            lam, V = np.linalg.eig(A)
+            c = lam.real + self.eps_rel * np.abs(lam)
+            i = int(np.argmax(c))
+            self.memo["val"] = (lam, V, i, float(c[i]))
+            self.memo["key"] = key
+        return self.memo["val"]
 
     def gradient(self, th, q, lam, V, i):
         """d alpha / d theta_h (1-D) at the eigenvalue ``lam[i]``; ``None`` if V is singular."""
@@ -248,7 +257,7 @@ class _SpectralAbscissa(ca.Callback):
     def get_jacobian(self, name, inames, onames, opts):
         if not self.jac:
             cb = _SpectralAbscissa(name, self.fA, self.fJ, self.nt, self.nq, jac=True,
-                                   eps_rel=self.eps_rel)
+                                   eps_rel=self.eps_rel, memo=self.memo)
             self._refs.append(cb)
             return cb
         ins = []

@@ -25,8 +25,16 @@ f = inf outside the stable set (the line search backs off from it).
   d sigma_max / d K = Re(conj(L^H u) (R v)^T) wherever the peak and sigma_max
   are simple (almost everywhere; BFGS needs no more).
 
+BFGS stops where its line search finds no decrease, when f has stalled, at a
+known lower bound (the full-order optimum, or ``ZERO_RTOL`` of the start's f:
+a loop that static feedback decouples, COMPleib IH and UWV), or at its
+iteration limit (then its point is not called converged).
+
 Only static gains (order 0): for k > 0 the engine starts from the order k - 1
-design (``init``), so a better static gain lifts every order.
+design (``init``), so a better static gain lifts every order. The search runs
+it after IPOPT (polish), or instead of IPOPT (``nonsmooth="only"``, and by
+default for gains of more than ``search.NONSMOOTH_ONLY_GAINS`` entries, where
+IPOPT's exact Hessian is too costly per iteration).
 """
 
 from __future__ import annotations
@@ -44,6 +52,10 @@ C1, C2 = 1e-4, 0.9
 AXIS_TOL = 1e-4
 #: stop when f has fallen by less than this relative amount over STALL_ITERS iterations
 STALL_RTOL, STALL_ITERS = 1e-7, 10
+#: stop when f <= ZERO_RTOL f(K0): within that of the lower bound 0 (a loop that static
+#: feedback can decouple: COMPleib IH, UWV; otherwise f keeps falling geometrically and no
+#: relative stall test ever fires)
+ZERO_RTOL = 1e-6
 
 
 class NonsmoothResult(NamedTuple):
@@ -221,11 +233,15 @@ def _line_search(f, x, fx, gx, d, maxit=40):
     return best
 
 
-def bfgs_static(norm: LoopNorm, K0: np.ndarray, max_iter: int = 200) -> NonsmoothResult:
+def bfgs_static(norm: LoopNorm, K0: np.ndarray, max_iter: int = 200,
+                floor: float = 0.0) -> NonsmoothResult:
     """BFGS on ``norm`` from the static gain ``K0`` (scaled units); the best point.
 
-    Returns the start itself (0 iterations) when its loop is unstable or
-    ill-posed.
+    Stops at a point where the line search finds no decrease, when f has
+    stalled, at ``max_iter`` iterations, or when f reaches a known lower bound:
+    ``floor`` (e.g. the full-order optimum; reason "at the lower bound") or
+    ``ZERO_RTOL`` times the start's f (reason "at zero"). Returns the start
+    itself (0 iterations) when its loop is unstable or ill-posed.
     """
     x = np.asarray(K0, dtype=float).ravel().copy()
     ev0 = norm.evaluations
@@ -233,6 +249,7 @@ def bfgs_static(norm: LoopNorm, K0: np.ndarray, max_iter: int = 200) -> Nonsmoot
     if not math.isfinite(fx):
         return NonsmoothResult(x.reshape(norm.nu, norm.ny), math.inf, 0, 1, "unstable start")
     n = x.size
+    zero = ZERO_RTOL * fx
 
     def first_h(x, g):
         # inverse Hessian of a steepest-descent first step of 1 % of the gain's size (or 1e-2)
@@ -261,6 +278,9 @@ def bfgs_static(norm: LoopNorm, K0: np.ndarray, max_iter: int = 200) -> Nonsmoot
             H = V @ H @ V.T + r * np.outer(s, s)
         x, fx, gx = xn, fn, gn
         hist.append(fx)
+        if fx <= max(floor, zero):
+            reason = "at the lower bound" if fx <= floor else "at zero"
+            break
         if len(hist) > STALL_ITERS and hist[-1 - STALL_ITERS] - fx <= STALL_RTOL * fx:
             reason = "stalled"
             break

@@ -103,11 +103,15 @@ class FixedOrderOptions:
         Wall-time budget (s): no new start is begun after it. ``None`` (default)
         keeps the result deterministic for a seed; a limit makes it depend on
         the machine's speed.
-    nonsmooth : bool
-        Static gains (order 0, H-infinity objective): polish the best IPOPT
-        points by BFGS on the true closed-loop norm (:mod:`.nonsmooth`; default
-        True). The polished point replaces its start only when its certified
-        gamma is lower.
+    nonsmooth : bool or "only"
+        Static gains (order 0, H-infinity objective). ``True`` (default):
+        polish the best IPOPT points by BFGS on the true closed-loop norm
+        (:mod:`.nonsmooth`); a polished point replaces its start only when its
+        certified gamma is lower. ``"only"``: skip IPOPT and run BFGS from the
+        best stable starts (HIFOO's method; IPOPT still runs when no start is
+        stable, to stabilize). The default switches to ``"only"`` for gains
+        with more than :data:`NONSMOOTH_ONLY_GAINS` entries. ``False``: IPOPT
+        alone.
     """
 
     strictly_proper: bool = False
@@ -126,7 +130,7 @@ class FixedOrderOptions:
     exit_rtol: float = 2e-5
     warm_start: bool = True
     time_limit: float | None = None
-    nonsmooth: bool = True
+    nonsmooth: bool | str = True
 
     @classmethod
     def from_kwargs(cls, options: dict) -> FixedOrderOptions:
@@ -140,9 +144,11 @@ class FixedOrderOptions:
         o = cls(**opts)
         if not isinstance(o.strictly_proper, (bool, np.bool_)):
             raise ParameterError(f"strictly_proper = {o.strictly_proper!r}; allowed: True/False")
-        for name in ("warm_start", "nonsmooth"):
-            if not isinstance(getattr(o, name), (bool, np.bool_)):
-                raise ParameterError(f"{name} = {getattr(o, name)!r}; allowed: True/False")
+        if not isinstance(o.warm_start, (bool, np.bool_)):
+            raise ParameterError(f"warm_start = {o.warm_start!r}; allowed: True/False")
+        if not (isinstance(o.nonsmooth, (bool, np.bool_)) or o.nonsmooth == "only"):
+            raise ParameterError(f"nonsmooth = {o.nonsmooth!r}; allowed: True, False or "
+                                 "'only'")
         if o.max_pole_hz is not None:
             v.positive("max_pole_hz", o.max_pole_hz, "Hz")
         for name, lo in (("starts", 1), ("restarts", 0), ("nfreq", 8), ("nrefine", 2),
@@ -636,7 +642,7 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         ``max_pole_hz``, ``starts``, ``restarts``, ``levels``, ``init``,
         ``scaling``, ``ipopt`` (dict merged onto :data:`IPOPT_DEFAULTS`),
         ``nfreq``, ``nrefine``, ``refine_rtol``, ``max_refinements``, ``rtol``,
-        ``exit_rtol``, ``warm_start``, ``time_limit``.
+        ``exit_rtol``, ``warm_start``, ``time_limit``, ``nonsmooth``.
 
     Returns
     -------
@@ -727,9 +733,12 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         # plant, or one far below what this order reaches (COMPleib AC4, order 0: t = 1.9e5
         # at the start, and IPOPT stalls): the best (stable) start's gamma instead
         prob.gamma_ref = min(finite) if finite and min(finite) > 0 else 1.0
-    cands = _run(prob, _plan(prob, starts, rng))
-    if order == 0 and prob.targets is None and opts.nonsmooth:
-        cands += _polish(prob, cands)
+    mode = _nonsmooth_mode(prob)
+    cands = _bfgs_from_starts(prob, starts) if mode == "only" else []
+    if not cands:
+        cands = _run(prob, _plan(prob, starts, rng))
+        if mode != "off":
+            cands += _polish(prob, cands)
     d = _result(prob, cands, int(seed))
     if targets.default and (constraints or given_objective):
         # requirements the plain engine enforces through its options: re-check them too
@@ -784,62 +793,135 @@ def _run(prob: Problem, plan: list) -> list:
         solver = StartSolver if prob.targets is None else RequirementSolver
         c = solver(prob, entry).run()
         cands.append(c)
+        if c.stable and c.certified:
+            prob.check_bound(c.gamma)
         if c.converged and c.gamma <= prob.exit_level:
             break  # at the full-order lower bound: no start can do better
     return cands
 
 
-#: at most this many IPOPT points (the best distinct stable ones) are polished by BFGS
+#: at most this many points (the best distinct stable ones) are polished by BFGS
 POLISH_POINTS = 2
+#: BFGS iterations from a converged IPOPT point, and from any other point (a failed IPOPT
+#: point or a start: BFGS alone must converge it; COMPleib TF1 needs 578)
+POLISH_ITERS, BFGS_ITERS = 200, 1000
+#: static gains with more entries than this skip IPOPT (``nonsmooth="only"``): its exact
+#: Hessian costs O(samples (nu ny)^2 (nz + nw)) per iteration (COMPleib, 2026-12-18: HE4,
+#: 24 entries, 14 ms per IPOPT iteration; IH, 110 entries, 0.37 s, and 240-iteration
+#: failures from every start), while BFGS's iteration is O(n^3) (IH: 21 ms)
+NONSMOOTH_ONLY_GAINS = 64
+
+
+def _nonsmooth_mode(prob: Problem) -> str:
+    """"off", "polish" or "only": the BFGS stage of this call (static gains, gamma only)."""
+    opt = prob.opts.nonsmooth
+    if prob.order != 0 or prob.targets is not None or opt is False:
+        return "off"
+    if opt == "only" or prob.scaled.ncon * prob.scaled.nmeas > NONSMOOTH_ONLY_GAINS:
+        return "only"
+    return "polish"
+
+
+def _distinct(points: list, n: int) -> list:
+    """The first ``n`` of (gamma, ...) tuples, best first, with distinct gammas."""
+    picked = []
+    for p in sorted(points, key=lambda p: p[0]):
+        if len(picked) >= n:
+            break
+        if all(abs(p[0] - q[0]) > 1e-6 * q[0] for q in picked):
+            picked.append(p)
+    return picked
+
+
+def _bfgs_candidate(prob: Problem, norm, K0: np.ndarray, label: str, start_gamma: float,
+                    converged_start: bool, beat: float | None = None):
+    """BFGS from the scaled static gain K0, certified; the candidate or ``None``.
+
+    With ``beat``, ``None`` unless BFGS moved and the certified gamma is below it.
+
+    The candidate is eligible as the result when its start was a converged
+    IPOPT point or BFGS itself stopped by a convergence test (no decrease
+    along its direction, stalled, at a lower bound); one that hit the
+    iteration limit from any other point is kept only as ``SynthesisError.best``.
+    """
+    from .nonsmooth import bfgs_static
+
+    budget = POLISH_ITERS if converged_start else BFGS_ITERS
+    r = bfgs_static(norm, K0, max_iter=budget, floor=prob.exit_level)
+    its = r.iterations
+    while True:
+        if not math.isfinite(r.gamma) or beat is not None and not (its and r.gamma < beat):
+            prob.nonsmooth_iterations += its
+            return None
+        sec = _sections(prob, np.zeros((0, 0)), np.zeros((0, r.K.shape[1])),
+                        np.zeros((r.K.shape[0], 0)), r.K, np.random.default_rng(0))
+        if sec is None:
+            prob.nonsmooth_iterations += its
+            return None
+        theta, om, be, st = sec
+        cert = prob.certify(st, theta, om, be)
+        if not (r.reason == "at the lower bound" and cert.ok and its < budget
+                and not prob.check_bound(cert.gamma)):
+            break
+        # the bound BFGS stopped at was wrong (now dropped): go on from there
+        r2 = bfgs_static(norm, r.K, max_iter=budget - its)
+        its += r2.iterations
+        r = r2._replace(iterations=its)
+    prob.nonsmooth_iterations += its
+    if not cert.ok or beat is not None and not cert.gamma < beat:
+        return None
+    eligible = converged_start or r.reason != "iteration limit"
+    status = f"{NONSMOOTH_STATUS} ({r.reason})" if eligible else f"nonsmooth BFGS {r.reason}"
+    return Candidate.from_certificate(
+        cert, theta=theta, omegas=om, betas=be, st=st, gamma_nlp=r.gamma, status=status,
+        iterations=0, refinements=0, solves=0,
+        start=f"nonsmooth BFGS ({r.iterations} iterations) from: {label}",
+        start_gamma=start_gamma)
 
 
 def _polish(prob: Problem, cands: list) -> list:
-    """BFGS on the true norm from the best stable certified static gains; the improved ones.
+    """BFGS on the true norm from the best stable certified IPOPT points; the improved ones.
 
-    Each polished gain is certified on the original plant like any candidate and
-    kept only when its certified gamma is below its start's. It is eligible as
-    the result when its start was (IPOPT converged) or when BFGS itself stopped
-    at a stationary point (no decrease along its direction, or stalled); a
-    polish of a failed IPOPT point that hit BFGS's iteration limit is kept only
-    as ``SynthesisError.best``.
+    Each polished gain is certified on the original plant like any candidate
+    and kept only when its certified gamma is below its start's (eligibility:
+    :func:`_bfgs_candidate`).
     """
-    from .nonsmooth import LoopNorm, bfgs_static
+    from .nonsmooth import LoopNorm
 
-    good = sorted((c for c in cands if c.stable and c.certified and math.isfinite(c.gamma)),
-                  key=lambda c: c.gamma)
-    picked = []
-    for c in good:
-        if len(picked) >= POLISH_POINTS:
-            break
-        if all(abs(c.gamma - p.gamma) > 1e-6 * p.gamma for p in picked):
-            picked.append(c)
+    picked = _distinct([(c.gamma, i, c) for i, c in enumerate(cands)
+                        if c.stable and c.certified and math.isfinite(c.gamma)], POLISH_POINTS)
     if not picked:
         return []
     norm = LoopNorm(prob.scaled.blocks())
     out = []
-    for c in picked:
+    for _g, _i, c in picked:
         Dk = realization(c.st, c.theta, c.omegas, c.betas)[3]
-        # a failed IPOPT point has only BFGS to converge it: a larger budget
-        r = bfgs_static(norm, Dk, max_iter=200 if c.converged else 500)
-        prob.nonsmooth_iterations += r.iterations
-        if r.iterations == 0 or not r.gamma < c.gamma:
-            continue
-        sec = _sections(prob, np.zeros((0, 0)), np.zeros((0, r.K.shape[1])),
-                        np.zeros((r.K.shape[0], 0)), r.K, np.random.default_rng(0))
-        if sec is None:
-            continue
-        theta, om, be, st = sec
-        cert = prob.certify(st, theta, om, be)
-        if not (cert.ok and cert.gamma < c.gamma):
-            continue
-        eligible = c.converged or r.reason != "iteration limit"
-        status = f"{NONSMOOTH_STATUS} ({r.reason})" if eligible else \
-            f"nonsmooth BFGS {r.reason}"
-        out.append(Candidate.from_certificate(
-            cert, theta=theta, omegas=om, betas=be, st=st, gamma_nlp=r.gamma, status=status,
-            iterations=0, refinements=0, solves=0,
-            start=f"nonsmooth BFGS ({r.iterations} iterations) from: {c.start}",
-            start_gamma=c.gamma))
+        cand = _bfgs_candidate(prob, norm, Dk, c.start, c.gamma, c.converged, beat=c.gamma)
+        if cand is not None:
+            out.append(cand)
+    return out
+
+
+def _bfgs_from_starts(prob: Problem, starts: list) -> list:
+    """``nonsmooth="only"``: BFGS from the best distinct stable starts; the candidates.
+
+    Empty when no start is stable (the caller then runs IPOPT, which stabilizes).
+    """
+    from .nonsmooth import LoopNorm
+
+    picked = _distinct([(s.gamma, i, s) for i, s in enumerate(starts)
+                        if s.stable and math.isfinite(s.gamma)], POLISH_POINTS)
+    if not picked:
+        prob.note("no stable start for BFGS alone (nonsmooth='only'): IPOPT was run to "
+                  "stabilize")
+        return []
+    norm = LoopNorm(prob.scaled.blocks())
+    out = []
+    for _g, _i, s in picked:
+        Dk = realization(s.st, s.theta, s.omegas, s.betas)[3]
+        cand = _bfgs_candidate(prob, norm, Dk, s.label, s.gamma, False)
+        if cand is not None:
+            out.append(cand)
     return out
 
 
@@ -898,11 +980,17 @@ def _design(prob: Problem, c: Candidate, settings: dict, seed: int,
                   warnings=tuple(notes), requirements=requirements)
 
 
+def _solver_status(status: str) -> str:
+    """A candidate's status for a message: IPOPT's return status is named as such."""
+    return status if status.startswith(("nonsmooth", NONSMOOTH_STATUS, "stabilization")) \
+        else f"IPOPT {status}"
+
+
 def _failure(prob: Problem, cands: list, best: Design | None, extra: str = "",
              head: str | None = None):
     statuses = sorted({c.status for c in cands})
     status = statuses[0] if len(statuses) == 1 else ", ".join(statuses)
-    why = "; ".join(f"{c.start}: IPOPT {c.status}, gamma = {c.gamma:.6g}, "
+    why = "; ".join(f"{c.start}: {_solver_status(c.status)}, gamma = {c.gamma:.6g}, "
                     f"{'stable' if c.stable else 'unstable'}, {c.cert_message}" for c in cands)
     notes = f" (notes: {'; '.join(prob.notes)})" if prob.notes else ""
     if head is None:

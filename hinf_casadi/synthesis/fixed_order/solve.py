@@ -54,6 +54,8 @@ NONSMOOTH_STATUS = "Nonsmooth_BFGS_Polished"
 #: when IPOPT fails from a start (a larger weight regularizes the flat directions of
 #: high-order controllers, a smaller one biases the optimum less); see nlp.py
 PROX_LADDER = (1e-5, 1e-3, 1e-1)
+#: a certified gamma this far (relative) below the full-order lower bound disproves it
+BOUND_RTOL = 1e-4
 #: refinement stops when the dense-grid peak has not decreased for this many re-solves
 STALL_ROUNDS = 3
 #: ... where "decreased" means by more than this relative amount
@@ -302,6 +304,23 @@ class Problem:
         """Record a fallback that may have degraded the result (once per message)."""
         if message not in self.notes:
             self.notes.append(message)
+
+    def check_bound(self, gamma: float) -> bool:
+        """False when the certified ``gamma`` disproves the full-order lower bound.
+
+        The bound (Riccati bisection on the scaled plant) fails numerically on
+        some plants (COMPleib EB4: 400.7, while the LMI reaches 1.85 and a static
+        gain 2.06); a certified gamma more than BOUND_RTOL below it drops it
+        (no early exit from then on, ``gamma_lower_bound`` 0) with a note.
+        """
+        lb = self.gamma_lower_bound
+        if not (lb > 0 and gamma < lb * (1 - BOUND_RTOL)):
+            return True
+        self.note(f"the full-order lower bound {lb:.6g} from the Riccati bisection is wrong "
+                  f"(a certified controller reaches gamma = {gamma:.6g}): the test failed "
+                  "numerically on this plant, so it was dropped (no early exit)")
+        self.gamma_lower_bound = self.exit_level = 0.0
+        return False
 
     # ----------------------------------------------------------------- evaluation
     def sigma_dense(self, st, theta, omegas, betas) -> float:
@@ -683,7 +702,7 @@ class StartSolver:
             # the dense-grid peak is at the full-order lower bound: certify, and stop
             # if the certificate agrees (no refinement can lower gamma meaningfully)
             cert = self._certify()
-            if cert.ok and cert.gamma <= prob.exit_level:
+            if cert.ok and cert.gamma <= prob.exit_level and prob.check_bound(cert.gamma):
                 return None
             if cert.ok and cert.has_peak:
                 new = new or [cert.peak]
