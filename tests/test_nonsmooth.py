@@ -142,6 +142,7 @@ def test_bfgs_alone_runs_no_ipopt_and_certifies_its_result(how, monkeypatch):
         warnings.simplefilter("ignore", hc.HinfCasadiWarning)
         d = fixed_order_synthesis(plant, 0, seed=0, **kw)
     assert d.settings["solves"] == 0 and d.iterations == 0
+    assert d.settings["nonsmooth_mode"] == "only"
     assert d.settings["nonsmooth_iterations"] >= 1
     assert d.solver_status.startswith(NONSMOOTH_STATUS)
     starts = d.settings["starts"]
@@ -154,19 +155,25 @@ def test_bfgs_alone_runs_no_ipopt_and_certifies_its_result(how, monkeypatch):
     assert d.gamma < 15.2 * 1.01
 
 
-def test_a_wrong_full_order_bound_is_dropped_not_trusted():
-    """EB4: the Riccati bisection on the scaled plant ends at 400.7, the LMI reaches 1.85.
-
-    A certified static gain below the "bound" disproves it: no early exit from it, a
-    note, ``gamma_lower_bound`` 0; the search then goes on to IPOPT's second start.
+def test_a_wrong_full_order_bound_is_dropped_not_trusted(monkeypatch):
+    """A full-order "lower bound" above what a static gain reaches (as the Riccati
+    bisection gave on COMPleib EB4, 400.7, before its axis tolerance followed the plant's
+    damping) is disproved by the first certified candidate: a note, no early exit from
+    it, ``gamma_lower_bound`` 0, and the design is the one the search finds without it.
     """
-    plant = compleib_data().plant("EB4")
+    from hinf_casadi.synthesis.fixed_order import search
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", hc.HinfCasadiWarning)
+        ref = fixed_order_synthesis(compleib_data().plant("EB1"), 0, seed=0)
+        good = search._gamma_bounds
+        monkeypatch.setattr(search, "_gamma_bounds",
+                            lambda gs: (400.0, 400.0 * (1 + 1e-6), good(gs)[2]))
+        plant = compleib_data().plant("EB1")        # a new object: a new per-plant setup
         d = fixed_order_synthesis(plant, 0, seed=0)
+    assert ref.settings["gamma_lower_bound"] > 0 and not ref.warnings
     assert d.settings["gamma_lower_bound"] == 0.0
-    assert any("lower bound" in w and "is wrong" in w for w in d.warnings)
-    assert sum(1 for s in d.settings["starts"] if s["status"] == "Solve_Succeeded") >= 2
+    assert any("lower bound 400" in w and "is wrong" in w for w in d.warnings)
     assert hc.hinf_norm(plant.closed_loop(d.controller), rtol=1e-9)[0] == \
         pytest.approx(d.gamma, rel=1e-6)
-    assert d.gamma < 2.1                # the bogus bound stopped the search at 2.39 before
+    assert d.gamma <= ref.gamma * (1 + 1e-2)

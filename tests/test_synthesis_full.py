@@ -89,6 +89,29 @@ def test_riccati_test_brackets(paper):
     assert "gamma_d" in riccati_gamma_test(b, 12000.0).reason
 
 
+def test_riccati_bracket_on_modes_damped_at_the_axis_tolerance():
+    """COMPleib EB4: ten modes of damping ratio 1e-7 (the old fixed AXIS_TOL).
+
+    With the fixed tolerance every level up to 400.7 tested infeasible (a "lower bound"
+    200x above the LMI's certified 1.85); the tolerance now sits below the plant's own
+    damping, so the bracket is consistent with every certified controller.
+    """
+    from _designs import compleib_data
+
+    from hinf_casadi.synthesis.riccati import AXIS_TOL, axis_tol
+
+    p = compleib_data().plant("EB4")
+    assert axis_tol(np.asarray(p.system.A)) < 1e-2 * AXIS_TOL
+    assert axis_tol(-np.eye(3)) == AXIS_TOL
+    ric = designed(hc.riccati_synthesis, p)
+    lmi = designed(hc.lmi_synthesis, p)
+    _check_design(ric, p)
+    lo, hi = ric.settings["bisection"]["gamma_lo"], ric.settings["bisection"]["gamma_hi"]
+    assert lo <= min(lmi.gamma, ric.gamma) * (1 + 1e-6)
+    assert ric.gamma <= hi * (1 + 1e-2)            # a near-optimal controller, meets its claim
+    assert ric.gamma <= ric.gamma_claimed * (1 + 1e-6)
+
+
 def test_controller1_singular_lmi(paper):
     g1, _ = paper
     rep = hc.check_assumptions(g1)

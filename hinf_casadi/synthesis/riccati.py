@@ -48,6 +48,11 @@ __all__ = ["RiccatiTest", "riccati_gamma_test", "riccati_gamma_opt", "riccati_sy
 #: an eigenvalue lam of a (scaled) Hamiltonian pencil counts as imaginary-axis
 #: when |Re lam| <= AXIS_TOL * (1 + |lam|)
 AXIS_TOL = 1e-7
+#: ... but at most this fraction of the plant's own least relative damping
+#: |Re p| / (1 + |p|) (COMPleib EB4: every mode has damping ratio 1e-7, so its Hamiltonian's
+#: copies of the plant's poles sat on the 1e-7 threshold and every level up to 400 tested
+#: "infeasible", while the LMI reaches 1.85); damping below AXIS_FLOOR counts as on the axis
+AXIS_DAMPING_FRACTION, AXIS_FLOOR = 0.01, 1e-12
 #: relative tolerance of the X >= 0, Y >= 0 tests (rounding leaves ~1e-9 negative)
 PSD_TOL = 1e-6
 
@@ -74,7 +79,21 @@ class RiccatiTest:
     Y: np.ndarray | None = field(default=None, repr=False)
 
 
-def _pencil_axis_eigs(A, B, Q, R, S):
+def axis_tol(A) -> float:
+    """The imaginary-axis tolerance of the Hamiltonian tests for a plant with state matrix A.
+
+    :data:`AXIS_TOL`, lowered below the plant's least damped stable pole (an
+    eigenvalue as far from the axis as a pole of the plant itself is not on it).
+    """
+    lam = np.linalg.eigvals(np.asarray(A, dtype=float)) if np.size(A) else np.zeros(0)
+    rel = -lam.real / (1.0 + np.abs(lam))
+    rel = rel[rel > AXIS_FLOOR]
+    if not rel.size:
+        return AXIS_TOL
+    return float(min(AXIS_TOL, max(AXIS_FLOOR, AXIS_DAMPING_FRACTION * rel.min())))
+
+
+def _pencil_axis_eigs(A, B, Q, R, S, tol=AXIS_TOL):
     """Eigenvalues of the extended Hamiltonian pencil that lie on the imaginary axis."""
     n, m = B.shape
     H = np.block([[A, np.zeros((n, n)), B], [-Q, -A.T, -S], [S.T, B.T, R]])
@@ -82,12 +101,12 @@ def _pencil_axis_eigs(A, B, Q, R, S):
     E[: 2 * n, : 2 * n] = np.eye(2 * n)
     lam = sl.eigvals(H, E)
     lam = lam[np.isfinite(lam)]
-    return lam[np.abs(lam.real) <= AXIS_TOL * (1 + np.abs(lam))]
+    return lam[np.abs(lam.real) <= tol * (1 + np.abs(lam))]
 
 
-def _are(A, B, Q, R, S):
+def _are(A, B, Q, R, S, tol=AXIS_TOL):
     """Stabilizing solution of A'X + XA + Q - (XB + S) R^-1 (B'X + S') = 0, or a reason."""
-    ax = _pencil_axis_eigs(A, B, Q, R, S)
+    ax = _pencil_axis_eigs(A, B, Q, R, S, tol)
     if ax.size:
         return None, f"Hamiltonian has imaginary-axis eigenvalues near {abs(ax[0]):.4g} (scaled)"
     try:
@@ -101,7 +120,8 @@ def _are(A, B, Q, R, S):
     return X, ""
 
 
-def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None) -> RiccatiTest:
+def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None,
+                       tol: float | None = None) -> RiccatiTest:
     """Riccati existence test for a gamma-suboptimal controller (general D11).
 
     X solves the full-information Riccati equation with
@@ -117,6 +137,8 @@ def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None) -> Ri
     gamma : float
     gamma_d : float, optional
         Precomputed D11 bound.
+    tol : float, optional
+        Imaginary-axis tolerance (default :func:`axis_tol` of A).
 
     Returns
     -------
@@ -126,20 +148,22 @@ def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None) -> Ri
     m1, p1 = B1.shape[1], C1.shape[0]
     if gamma_d is None:
         gamma_d = d11_bound(D11, D12, D21)
+    if tol is None:
+        tol = axis_tol(A)
     if gamma <= gamma_d * (1 + 1e-12):
         return RiccatiTest(gamma, False, f"gamma <= gamma_d = {gamma_d:.8g} (D11 condition)")
     B = np.hstack([B1, B2])
     D1 = np.hstack([D11, D12])
     Rx = D1.T @ D1
     Rx[:m1, :m1] -= gamma**2 * np.eye(m1)
-    X, why = _are(A, B, C1.T @ C1, Rx, C1.T @ D1)
+    X, why = _are(A, B, C1.T @ C1, Rx, C1.T @ D1, tol)
     if X is None:
         return RiccatiTest(gamma, False, "X: " + why)
     C = np.vstack([C1, C2])
     Dd = np.vstack([D11, D21])
     Ry = Dd @ Dd.T
     Ry[:p1, :p1] -= gamma**2 * np.eye(p1)
-    Y, why = _are(A.T, C.T, B1 @ B1.T, Ry, B1 @ Dd.T)
+    Y, why = _are(A.T, C.T, B1 @ B1.T, Ry, B1 @ Dd.T, tol)
     if Y is None:
         return RiccatiTest(gamma, False, "Y: " + why, X=X)
     for name, M in (("X", X), ("Y", Y)):
@@ -162,11 +186,12 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
     """
     A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
     gd = d11_bound(D11, D12, D21)
+    tol = axis_tol(A)
     lo = gd
     reason = "gamma_d (D11 condition)"
     hi = max(2.0 * gd, 1.0)
     it = 0
-    while not riccati_gamma_test(blocks, hi, gd).feasible:
+    while not riccati_gamma_test(blocks, hi, gd, tol).feasible:
         lo, hi = hi, 2.0 * hi
         it += 1
         if it > 60:
@@ -174,7 +199,7 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
                                  f"{hi:.3g}", status="no feasible gamma")
     while hi - lo > rtol * hi and it < max_iter:
         mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
-        t = riccati_gamma_test(blocks, mid, gd)
+        t = riccati_gamma_test(blocks, mid, gd, tol)
         it += 1
         if t.feasible:
             hi = mid

@@ -948,6 +948,7 @@ def _settings(prob: Problem, cands: list) -> dict:
         "nsamples": int(prob.base.size + opts.nrefine),
         "gamma_lower_bound": prob.gamma_lower_bound,
         "solves": prob.solves,
+        "nonsmooth_mode": _nonsmooth_mode(prob),     # "off", "polish" or "only"
         "nonsmooth_iterations": prob.nonsmooth_iterations,
         "starts": [c.summary() for c in cands],
     }
