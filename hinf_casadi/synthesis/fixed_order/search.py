@@ -807,7 +807,7 @@ POLISH_POINTS = 2
 POLISH_ITERS, BFGS_ITERS = 200, 1000
 #: static gains with more entries than this skip IPOPT (``nonsmooth="only"``): its exact
 #: Hessian costs O(samples (nu ny)^2 (nz + nw)) per iteration (COMPleib, 2026-12-18: HE4,
-#: 24 entries, 14 ms per IPOPT iteration; IH, 110 entries, 0.37 s, and 240-iteration
+#: 24 entries, 14 ms per IPOPT iteration; IH, 110 entries, about 0.35 s, and 240-iteration
 #: failures from every start), while BFGS's iteration is O(n^3) (IH: 21 ms)
 NONSMOOTH_ONLY_GAINS = 64
 
