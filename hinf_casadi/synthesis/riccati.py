@@ -7,7 +7,8 @@
 3. Bisect the Riccati existence test (general D11, Green & Limebeer 1995,
    Thm 8.3.2) for the optimal level: the bracket [gamma_lo, gamma_hi] is what
    is proven (gamma_lo infeasible, gamma_hi feasible, up to the test's
-   tolerances :data:`AXIS_TOL` and :data:`PSD_TOL`).
+   tolerances :data:`AXIS_TOL`, lowered below the plant's own damping by
+   :func:`axis_tol`, and :data:`PSD_TOL`).
 4. Compute central controllers (SLICOT SB10AD, Glover-Doyle formulas) at
    slightly sub-optimal levels (1 + delta) gamma_hi and **certify every
    candidate** with :func:`hinf_casadi.certify` on the *original* plant; the
@@ -43,7 +44,7 @@ from .assumptions import gamma_d as d11_bound
 from .assumptions import require_regular
 
 __all__ = ["RiccatiTest", "riccati_gamma_test", "riccati_gamma_opt", "riccati_synthesis",
-           "AXIS_TOL", "PSD_TOL"]
+           "axis_tol", "AXIS_TOL", "PSD_TOL"]
 
 #: an eigenvalue lam of a (scaled) Hamiltonian pencil counts as imaginary-axis
 #: when |Re lam| <= AXIS_TOL * (1 + |lam|)

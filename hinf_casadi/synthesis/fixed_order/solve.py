@@ -308,10 +308,11 @@ class Problem:
     def check_bound(self, gamma: float) -> bool:
         """False when the certified ``gamma`` disproves the full-order lower bound.
 
-        The bound (Riccati bisection on the scaled plant) fails numerically on
-        some plants (COMPleib EB4: 400.7, while the LMI reaches 1.85 and a static
-        gain 2.06); a certified gamma more than BOUND_RTOL below it drops it
-        (no early exit from then on, ``gamma_lower_bound`` 0) with a note.
+        The bound (Riccati bisection on the scaled plant) can fail numerically
+        (COMPleib EB4 gave 400.7, against the LMI's 1.85 and a static gain's
+        2.06, until the test's axis tolerance followed the plant's damping); a
+        certified gamma more than BOUND_RTOL below it drops it (no early exit
+        from then on, ``gamma_lower_bound`` 0) with a note.
         """
         lb = self.gamma_lower_bound
         if not (lb > 0 and gamma < lb * (1 - BOUND_RTOL)):
