@@ -176,3 +176,20 @@ def test_order_one_keeps_the_init_exactly_when_nothing_improves():
     for s in 1j * np.logspace(-3, 3, 13):
         assert np.allclose(d1.controller(s), d0.controller(s), rtol=1e-12, atol=0.0)
     assert _certified(d1, plant) <= _certified(d0, plant) * (1 + 1e-6)
+
+
+def test_order_two_reaches_the_full_order_level_from_a_residualization():
+    """DIS2 (3 states, 2 x 2): every order-2 truncation of the full-order controllers starts
+    >= 44 % above the LMI level, so the residualizations run too; one ends within 1 % of
+    it (2026-12-18: 0.94852 against 0.94808; truncations alone gave 1.0354)."""
+    plant = cd.plant("DIS2")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hc.HinfCasadiWarning)
+        d = hc.synthesize(plant, order=2, seed=0)
+        full = hc.synthesize(plant, method="lmi")
+    assert d.order == 2 and d.stable
+    assert d.settings["chosen"].startswith("residualization")
+    cl = plant.closed_loop(d.controller)
+    assert np.linalg.eigvals(np.asarray(cl.A)).real.max() < 0
+    assert hc.hinf_norm(cl, rtol=1e-9)[0] == pytest.approx(d.gamma, rel=1e-6)
+    assert d.gamma <= full.gamma * 1.01

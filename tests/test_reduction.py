@@ -265,3 +265,46 @@ def test_scaling_object_accepted(paper_design):
     a = balanced_truncation(d.controller, 2, scaling=sc)
     b = balanced_truncation(d.controller, 2, scaling=plant)
     assert _rel_frf_error(a, b, 2 * np.pi * np.geomspace(1, 1e5, 200)) < 1e-12
+
+
+# ----------------------------------------------------------------------------- residualization
+
+
+@pytest.mark.parametrize("seed", [31, 32, 33])
+def test_residualization_keeps_dc_gain_stability_and_the_hankel_bound(seed):
+    """Balanced residualization (fixed-order starts): K_r(0) = K(0), a stable K gives a
+    stable K_r, ||K - K_r||_inf <= 2 sum of the discarded Hankel singular values (the
+    same bound as truncation; Liu and Anderson 1989), and k = n returns K itself."""
+    from hinf_casadi.synthesis.fixed_order.starts import balanced_residualization
+
+    rng = np.random.default_rng(seed)
+    n = 7
+    K = _random_system(rng, n, 0, m=2, p=2)
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D))
+    s = hankel_singular_values(A, B, C)
+    dc = D - C @ np.linalg.solve(A, B)
+    for k in range(0, n + 1):
+        Ar, Br, Cr, Dr = balanced_residualization(A, B, C, D, k)
+        assert Ar.shape == (k, k)
+        dc_r = Dr - (Cr @ np.linalg.solve(Ar, Br) if k else 0.0)
+        np.testing.assert_allclose(dc_r, dc, rtol=1e-8, atol=1e-10 * np.abs(dc).max())
+        if k:
+            assert np.linalg.eigvals(Ar).real.max() < 0
+        # sampled sigma_max of K - K_r (a lower bound of its norm) within the bound
+        E = _frf(K) - _frf(ct.ss(Ar, Br, Cr, Dr))
+        err = max(np.linalg.norm(Ei, 2) for Ei in E)          # frf: (frequency, p, m)
+        assert err <= 2 * s[k:].sum() * (1 + 1e-6) + 1e-10
+
+
+def test_residualization_keeps_the_unstable_part():
+    from hinf_casadi.synthesis.fixed_order.starts import balanced_residualization
+
+    rng = np.random.default_rng(34)
+    K = _random_system(rng, 5, 2)
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D))
+    unstable = np.sort_complex(np.linalg.eigvals(A)[np.linalg.eigvals(A).real > 0])
+    assert balanced_residualization(A, B, C, D, 1) is None      # below the 2 unstable poles
+    Ar = balanced_residualization(A, B, C, D, 3)[0]
+    lam = np.linalg.eigvals(Ar)
+    np.testing.assert_allclose(np.sort_complex(lam[lam.real > 0]), unstable, rtol=1e-9)
+    assert np.sum(lam.real < 0) == 1

@@ -268,6 +268,35 @@ def _truncate_stable(A, B, C, k):
     return Tl @ A @ Tr, Tl @ B, C @ Tr, s
 
 
+def _residualize_stable(A, B, C, D, k):
+    """Balanced residualization of a stable (A, B, C, D) to k states (DC gain kept).
+
+    The states of numerically zero Hankel singular value are truncated first
+    (they carry nothing); of the balanced rest, the weakest are set to their
+    steady state: A_r = A11 - A12 A22^-1 A21, B_r = B1 - A12 A22^-1 B2,
+    C_r = C1 - C2 A22^-1 A21, D_r = D - C2 A22^-1 B2 (the singular perturbation
+    approximation; Liu and Anderson 1989). k = 0 gives the DC gain.
+    """
+    n = A.shape[0]
+    if n == 0 or k >= n:
+        return A, B, C, D
+    A, B, C, _ = balance_states(A, B, C)
+    Lc, Lo = _gramian_factors(A, B, C)
+    U, s, Vt = np.linalg.svd(Lo.T @ Lc)
+    m = int(np.sum(s > HSV_RTOL * max(s[0], np.finfo(float).tiny)))
+    if k > m:
+        raise ParameterError(f"order: the stable part has only {m} numerically nonzero Hankel "
+                             f"singular values but {k} stable states were requested")
+    sr = 1.0 / np.sqrt(s[:m])
+    Tr = (Lc @ Vt[:m].T) * sr[None, :]
+    Tl = (U[:, :m] * sr[None, :]).T @ Lo.T
+    Ab, Bb, Cb = Tl @ A @ Tr, Tl @ B, C @ Tr
+    A11, A12, A21, A22 = Ab[:k, :k], Ab[:k, k:], Ab[k:, :k], Ab[k:, k:]
+    X = np.linalg.solve(A22, np.hstack([A21, Bb[k:]]))     # A22^-1 [A21, B2]
+    XA, XB = X[:, :k], X[:, k:]
+    return A11 - A12 @ XA, Bb[:k] - A12 @ XB, Cb[:, :k] - Cb[:, k:] @ XA, D - Cb[:, k:] @ XB
+
+
 def balanced_truncation_report(controller, order: int, *, scaling=None) -> BalancedTruncation:
     """Balanced truncation of a possibly unstable controller, with diagnostics.
 

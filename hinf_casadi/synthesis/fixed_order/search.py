@@ -35,7 +35,13 @@ from .freq import PlantFreq, base_grid
 from .nlp import IPOPT_DEFAULTS, SIGMA_IPOPT, uses_sigma_rows, validate_ipopt_options
 from .params import SectionStructure, realization, structure_for, theta_from_statespace
 from .solve import NONSMOOTH_STATUS, Candidate, PlanEntry, Problem, StartSolver
-from .starts import DEFAULT_LEVELS, FullOrder, balanced_truncation, full_order_controllers
+from .starts import (
+    DEFAULT_LEVELS,
+    FullOrder,
+    balanced_residualization,
+    balanced_truncation,
+    full_order_controllers,
+)
 from .targets import RequirementSolver, Targets, split_requirements
 
 __all__ = ["FixedOrderOptions", "fixed_order_synthesis", "IPOPT_DEFAULTS"]
@@ -242,10 +248,38 @@ def _initial_controllers(prob: Problem) -> list:
                             (np.zeros((0, 0)), np.zeros((0, nmeas)), np.zeros((ncon, 0)),
                              D - C @ np.linalg.solve(A, B))))
     for i, K in enumerate(fulls):
+        level = f"(1 + {opts.levels[i] if i < len(opts.levels) else '?'}) gamma_est"
         bt = balanced_truncation(*K, k)
         if bt is not None:
-            raw.append((f"truncation of full-order controller at level "
-                        f"(1 + {opts.levels[i] if i < len(opts.levels) else '?'}) gamma_est", bt))
+            raw.append((f"truncation of full-order controller at level {level}", bt))
+    return raw
+
+
+#: residualizations are added as starts when no truncation start is stable within this
+#: relative distance of the full-order gamma estimate (a truncation that close is as good a
+#: start as any reduction; the paper's plant: 0.03 %)
+RESIDUALIZE_RTOL = 0.01
+
+
+#: ... and the best one runs as an extra start when stable and its gamma is at most this
+#: times the best stable usual start's (COMPleib AC15 order 2: 19.9 against the order-1
+#: design's 15.17, and it ends at 14.91 against 15.17; HE4 order 1: 42.8 against 22.84, and
+#: it cost 8 s for nothing)
+RESIDUAL_START_RATIO = 1.5
+
+
+def _residualizations(prob: Problem) -> list:
+    """[(label, (A, B, C, D))]: order-k balanced residualizations of the full-order
+    controllers (k > 0; at k = 0 they are the DC-gain starts)."""
+    k, raw = prob.order, []
+    for i, K in enumerate(prob.fulls.controllers):
+        if not 0 < k < K[0].shape[0]:
+            continue
+        br = balanced_residualization(*K, k)
+        if br is not None:
+            lev = prob.opts.levels[i] if i < len(prob.opts.levels) else "?"
+            raw.append((f"residualization of full-order controller at level (1 + {lev}) "
+                        "gamma_est", br))
     return raw
 
 
@@ -284,18 +318,25 @@ def _zero_start(prob: Problem) -> Start:
 
 def _starts(prob: Problem, seed: int) -> tuple:
     """Candidate starts, best first (stable, then by gamma); (starts, rng, notes)."""
-    raw = _initial_controllers(prob)
     rng = np.random.default_rng(seed)
     out, notes = [], []
-    for label, (A, B, C, D) in raw:
-        sec = _sections(prob, A, B, C, D, rng)
-        if sec is None:
-            notes.append(f"the start '{label}' has no parallel-section form (repeated "
-                         "eigenvalues even after a perturbation), so it was dropped")
-            continue
-        theta, om, be, st = sec
-        stable, g = prob.start_quality(st, theta, om, be)
-        out.append(Start(label, st, theta, om, be, stable, g))
+
+    def add(raw):
+        for label, (A, B, C, D) in raw:
+            sec = _sections(prob, A, B, C, D, rng)
+            if sec is None:
+                notes.append(f"the start '{label}' has no parallel-section form (repeated "
+                             "eigenvalues even after a perturbation), so it was dropped")
+                continue
+            theta, om, be, st = sec
+            stable, g = prob.start_quality(st, theta, om, be)
+            out.append(Start(label, st, theta, om, be, stable, g))
+
+    add(_initial_controllers(prob))
+    g_est = prob.fulls.gamma_est
+    if not any(s.stable and s.label.startswith("truncation") and math.isfinite(g_est)
+               and s.gamma <= g_est * (1 + RESIDUALIZE_RTOL) for s in out):
+        add(_residualizations(prob))
     if not out:
         why = prob.fulls.note if not prob.fulls.controllers else \
             f"no balanced truncation of order {prob.order} exists"
@@ -420,22 +461,41 @@ def _cached_starts(prob: Problem, su: _Setup, seed: int) -> tuple:
     return cached.starts, rng
 
 
+#: labels of the starts reduced from full-order (gamma-optimal) controllers
+GAMMA_START_LABELS = ("truncation", "residualization", "DC gain")
+
+
 def _plan(prob: Problem, starts: list, rng) -> list:
-    """The starts to run: the ``starts`` best distinct ones, then the random restarts."""
+    """The starts to run: the ``starts`` best distinct ones, the best residualization (an
+    extra start, see RESIDUAL_START_RATIO), then the random restarts."""
     plan = []
     n_starts = prob.opts.starts
+    resid = [] if prob.targets is not None else \
+        [s for s in starts if s.label.startswith("residualization")]
+    others = [s for s in starts if s not in resid]
     if prob.targets is not None:
         # the user's start and the templates, then one gamma start (robust, not passive)
-        n_starts = sum(1 for s in starts if not s.label.startswith(("truncation", "DC gain")))
-        n_starts += any(s.label.startswith(("truncation", "DC gain")) for s in starts)
-    for s in starts:
-        if len(plan) >= n_starts:
-            break
+        n_starts = sum(1 for s in starts if not s.label.startswith(GAMMA_START_LABELS))
+        n_starts += any(s.label.startswith(GAMMA_START_LABELS) for s in starts)
+
+    def add(s):
         # identical starts (e.g. equal DC gains of several full-order controllers) run once
         if any(p.st == s.st and np.allclose(p.theta, s.theta, rtol=1e-9, atol=1e-12)
                for p in plan):
-            continue
+            return False
         plan.append(PlanEntry(s.label, s.st, s.theta, s.omegas, s.betas, s.gamma))
+        return True
+
+    for s in others:
+        if len(plan) >= n_starts:
+            break
+        add(s)
+    # the best residualization runs too, unless it starts far above the usual starts
+    best_usual = min((s.gamma for s in others if s.stable), default=math.inf)
+    for s in resid:
+        if s.stable and s.gamma <= RESIDUAL_START_RATIO * best_usual and add(s):
+            break
+    starts = others or starts     # the restarts perturb the best of the usual starts
     n_restarts = prob.opts.restarts
     if n_restarts is None:
         # a SISO static gain has one coordinate, already started from every DC gain; the
