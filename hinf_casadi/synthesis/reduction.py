@@ -246,22 +246,29 @@ def hankel_singular_values(A, B, C) -> np.ndarray:
 
 
 def _truncate_stable(A, B, C, k):
-    """Square-root balanced truncation of a stable (A, B, C) to k states."""
+    """Square-root balanced truncation of a stable (A, B, C) to k states.
+
+    ``k = None``: every state of numerically nonzero Hankel singular value, in
+    balanced coordinates (``k = n`` returns (A, B, C) untransformed).
+    """
     n = A.shape[0]
     if n == 0:
         return A, B, C, np.zeros(0)
     A, B, C, _ = balance_states(A, B, C)  # exact power-of-two similarity
     Lc, Lo = _gramian_factors(A, B, C)
     U, s, Vt = np.linalg.svd(Lo.T @ Lc)
-    if k == n:
+    nonzero = int(np.sum(s > HSV_RTOL * max(s[0], np.finfo(float).tiny)))
+    if k is None:
+        k = nonzero
+    elif k == n:
         return A, B, C, s
     if k == 0:
         return A[:0, :0], B[:0], C[:, :0], s
-    if s[k - 1] <= HSV_RTOL * max(s[0], np.finfo(float).tiny):
+    if k > nonzero:
         raise ParameterError(
-            f"order: the stable part has only {int(np.sum(s > HSV_RTOL * s[0]))} numerically "
-            f"nonzero Hankel singular values but {k} stable states were requested; allowed: "
-            "fewer (a lower order), or the full order")
+            f"order: the stable part has only {nonzero} numerically nonzero Hankel singular "
+            f"values but {k} stable states were requested; allowed: fewer (a lower order), "
+            "or the full order")
     sr = 1.0 / np.sqrt(s[:k])
     Tr = (Lc @ Vt[:k].T) * sr[None, :]
     Tl = (U[:, :k] * sr[None, :]).T @ Lo.T
@@ -277,20 +284,13 @@ def _residualize_stable(A, B, C, D, k):
     C_r = C1 - C2 A22^-1 A21, D_r = D - C2 A22^-1 B2 (the singular perturbation
     approximation; Liu and Anderson 1989). k = 0 gives the DC gain.
     """
-    n = A.shape[0]
-    if n == 0 or k >= n:
+    if A.shape[0] == 0 or k >= A.shape[0]:
         return A, B, C, D
-    A, B, C, _ = balance_states(A, B, C)
-    Lc, Lo = _gramian_factors(A, B, C)
-    U, s, Vt = np.linalg.svd(Lo.T @ Lc)
-    m = int(np.sum(s > HSV_RTOL * max(s[0], np.finfo(float).tiny)))
+    Ab, Bb, Cb, _s = _truncate_stable(A, B, C, None)
+    m = Ab.shape[0]
     if k > m:
         raise ParameterError(f"order: the stable part has only {m} numerically nonzero Hankel "
                              f"singular values but {k} stable states were requested")
-    sr = 1.0 / np.sqrt(s[:m])
-    Tr = (Lc @ Vt[:m].T) * sr[None, :]
-    Tl = (U[:, :m] * sr[None, :]).T @ Lo.T
-    Ab, Bb, Cb = Tl @ A @ Tr, Tl @ B, C @ Tr
     A11, A12, A21, A22 = Ab[:k, :k], Ab[:k, k:], Ab[k:, :k], Ab[k:, k:]
     X = np.linalg.solve(A22, np.hstack([A21, Bb[k:]]))     # A22^-1 [A21, B2]
     XA, XB = X[:, :k], X[:, k:]

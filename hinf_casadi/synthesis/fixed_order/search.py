@@ -248,11 +248,16 @@ def _initial_controllers(prob: Problem) -> list:
                             (np.zeros((0, 0)), np.zeros((0, nmeas)), np.zeros((ncon, 0)),
                              D - C @ np.linalg.solve(A, B))))
     for i, K in enumerate(fulls):
-        level = f"(1 + {opts.levels[i] if i < len(opts.levels) else '?'}) gamma_est"
         bt = balanced_truncation(*K, k)
         if bt is not None:
-            raw.append((f"truncation of full-order controller at level {level}", bt))
+            raw.append((f"truncation of full-order controller at level {_level(prob, i)}", bt))
     return raw
+
+
+def _level(prob: Problem, i: int) -> str:
+    """The level of full-order controller i, for a start's label."""
+    levels = prob.opts.levels
+    return f"(1 + {levels[i] if i < len(levels) else '?'}) gamma_est"
 
 
 #: residualizations are added as starts when no truncation start is stable within this
@@ -277,9 +282,8 @@ def _residualizations(prob: Problem) -> list:
             continue
         br = balanced_residualization(*K, k)
         if br is not None:
-            lev = prob.opts.levels[i] if i < len(prob.opts.levels) else "?"
-            raw.append((f"residualization of full-order controller at level (1 + {lev}) "
-                        "gamma_est", br))
+            raw.append((f"residualization of full-order controller at level {_level(prob, i)}",
+                        br))
     return raw
 
 
@@ -334,8 +338,10 @@ def _starts(prob: Problem, seed: int) -> tuple:
 
     add(_initial_controllers(prob))
     g_est = prob.fulls.gamma_est
-    if not any(s.stable and s.label.startswith("truncation") and math.isfinite(g_est)
-               and s.gamma <= g_est * (1 + RESIDUALIZE_RTOL) for s in out):
+    close = math.isfinite(g_est) and any(
+        s.stable and s.label.startswith("truncation") and s.gamma <= g_est * (1 + RESIDUALIZE_RTOL)
+        for s in out)
+    if not close:
         add(_residualizations(prob))
     if not out:
         why = prob.fulls.note if not prob.fulls.controllers else \
@@ -470,9 +476,9 @@ def _plan(prob: Problem, starts: list, rng) -> list:
     extra start, see RESIDUAL_START_RATIO), then the random restarts."""
     plan = []
     n_starts = prob.opts.starts
-    resid = [] if prob.targets is not None else \
-        [s for s in starts if s.label.startswith("residualization")]
-    others = [s for s in starts if s not in resid]
+    is_resid = [prob.targets is None and s.label.startswith("residualization") for s in starts]
+    resid = [s for s, r in zip(starts, is_resid, strict=True) if r]
+    others = [s for s, r in zip(starts, is_resid, strict=True) if not r]
     if prob.targets is not None:
         # the user's start and the templates, then one gamma start (robust, not passive)
         n_starts = sum(1 for s in starts if not s.label.startswith(GAMMA_START_LABELS))
@@ -495,14 +501,13 @@ def _plan(prob: Problem, starts: list, rng) -> list:
     for s in resid:
         if s.stable and s.gamma <= RESIDUAL_START_RATIO * best_usual and add(s):
             break
-    starts = others or starts     # the restarts perturb the best of the usual starts
     n_restarts = prob.opts.restarts
     if n_restarts is None:
         # a SISO static gain has one coordinate, already started from every DC gain; the
         # templates of requirement designs already give two or three different starts
         n_restarts = 0 if (prob.order == 0 and prob.scaled.ncon * prob.scaled.nmeas == 1) \
             or prob.targets is not None else 1
-    best = starts[0]
+    best = (others or starts)[0]      # the restarts perturb the best of the usual starts
     for r in range(n_restarts):
         sigma = 0.1 * (r + 1)
         plan.append(PlanEntry(f"random restart {r + 1} (sigma = {sigma:g}) of: {best.label}",
@@ -882,14 +887,14 @@ def _nonsmooth_mode(prob: Problem) -> str:
     return "polish"
 
 
-def _distinct(points: list, n: int) -> list:
-    """The first ``n`` of (gamma, ...) tuples, best first, with distinct gammas."""
+def _distinct(items: list, n: int) -> list:
+    """The ``n`` best of ``items`` (candidates or starts) by ``.gamma``, with distinct gammas."""
     picked = []
-    for p in sorted(points, key=lambda p: p[0]):
+    for x in sorted(items, key=lambda x: x.gamma):
         if len(picked) >= n:
             break
-        if all(abs(p[0] - q[0]) > 1e-6 * q[0] for q in picked):
-            picked.append(p)
+        if all(abs(x.gamma - q.gamma) > 1e-6 * q.gamma for q in picked):
+            picked.append(x)
     return picked
 
 
@@ -906,28 +911,31 @@ def _bfgs_candidate(prob: Problem, norm, K0: np.ndarray, label: str, start_gamma
     """
     from .nonsmooth import bfgs_static
 
-    budget = POLISH_ITERS if converged_start else BFGS_ITERS
-    r = bfgs_static(norm, K0, max_iter=budget, floor=prob.exit_level)
-    its = r.iterations
-    while True:
-        if not math.isfinite(r.gamma) or beat is not None and not (its and r.gamma < beat):
-            prob.nonsmooth_iterations += its
+    def certified(r):
+        # (theta, omegas, betas, st, certificate) of BFGS's gain; None if not worth it
+        if not math.isfinite(r.gamma) or beat is not None and not (r.iterations and
+                                                                    r.gamma < beat):
             return None
         sec = _sections(prob, np.zeros((0, 0)), np.zeros((0, r.K.shape[1])),
                         np.zeros((r.K.shape[0], 0)), r.K, np.random.default_rng(0))
         if sec is None:
-            prob.nonsmooth_iterations += its
             return None
         theta, om, be, st = sec
-        cert = prob.certify(st, theta, om, be)
-        if not (r.reason == "at the lower bound" and cert.ok and its < budget
-                and not prob.check_bound(cert.gamma)):
-            break
+        return theta, om, be, st, prob.certify(st, theta, om, be)
+
+    budget = POLISH_ITERS if converged_start else BFGS_ITERS
+    r = bfgs_static(norm, K0, max_iter=budget, floor=prob.exit_level)
+    found = certified(r)
+    if found is not None and r.reason == "at the lower bound" and r.iterations < budget \
+            and found[4].ok and not prob.check_bound(found[4].gamma):
         # the bound BFGS stopped at was wrong (now dropped): go on from there
-        r2 = bfgs_static(norm, r.K, max_iter=budget - its)
-        its += r2.iterations
-        r = r2._replace(iterations=its)
-    prob.nonsmooth_iterations += its
+        more = bfgs_static(norm, r.K, max_iter=budget - r.iterations)
+        r = more._replace(iterations=r.iterations + more.iterations)
+        found = certified(r)
+    prob.nonsmooth_iterations += r.iterations
+    if found is None:
+        return None
+    theta, om, be, st, cert = found
     if not cert.ok or beat is not None and not cert.gamma < beat:
         return None
     eligible = converged_start or r.reason != "iteration limit"
@@ -948,13 +956,13 @@ def _polish(prob: Problem, cands: list) -> list:
     """
     from .nonsmooth import LoopNorm
 
-    picked = _distinct([(c.gamma, i, c) for i, c in enumerate(cands)
+    picked = _distinct([c for c in cands
                         if c.stable and c.certified and math.isfinite(c.gamma)], POLISH_POINTS)
     if not picked:
         return []
     norm = LoopNorm(prob.scaled.blocks())
     out = []
-    for _g, _i, c in picked:
+    for c in picked:
         Dk = realization(c.st, c.theta, c.omegas, c.betas)[3]
         cand = _bfgs_candidate(prob, norm, Dk, c.start, c.gamma, c.converged, beat=c.gamma)
         if cand is not None:
@@ -969,15 +977,15 @@ def _bfgs_from_starts(prob: Problem, starts: list) -> list:
     """
     from .nonsmooth import LoopNorm
 
-    picked = _distinct([(s.gamma, i, s) for i, s in enumerate(starts)
-                        if s.stable and math.isfinite(s.gamma)], POLISH_POINTS)
+    picked = _distinct([s for s in starts if s.stable and math.isfinite(s.gamma)],
+                       POLISH_POINTS)
     if not picked:
         prob.note("no stable start for BFGS alone (nonsmooth='only'): IPOPT was run to "
                   "stabilize")
         return []
     norm = LoopNorm(prob.scaled.blocks())
     out = []
-    for _g, _i, s in picked:
+    for s in picked:
         Dk = realization(s.st, s.theta, s.omegas, s.betas)[3]
         cand = _bfgs_candidate(prob, norm, Dk, s.label, s.gamma, False)
         if cand is not None:

@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import control as ct
 import numpy as np
+import scipy.linalg as sl
 
 from ...exceptions import ParameterError
 from .._slicot import sb10ad
@@ -147,6 +148,5 @@ def balanced_residualization(A, B, C, D, k):
         Ar, Br, Cr, Dr = _residualize_stable(As, Bs, Cs, D, k - nu)
     except (ParameterError, np.linalg.LinAlgError, ValueError):
         return None
-    out = (np.block([[Ar, np.zeros((Ar.shape[0], nu))], [np.zeros((nu, Ar.shape[0])), Au]]),
-           np.vstack([Br, Bu]), np.hstack([Cr, Cu]), Dr)
+    out = (sl.block_diag(Ar, Au), np.vstack([Br, Bu]), np.hstack([Cr, Cu]), Dr)
     return out if all(np.all(np.isfinite(M)) for M in out) else None
