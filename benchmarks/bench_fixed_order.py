@@ -85,8 +85,8 @@ def main(argv=None):
     print("load average (1, 5, 15 min) at start: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     act, _vs = hc.ProofMassActuator.paper(), hc.VirtualStructure.paper()
     sdof = hc.SDOFStructure.paper()
-    plant = hc.reference_plant("paper_controller2")
-    gopt = hc.REFERENCE_PLANTS["paper_controller2"].gamma_opt
+    plant = hc.paper.reference_plant("paper_controller2")
+    gopt = hc.paper.REFERENCE_PLANTS["paper_controller2"].gamma_opt
     orders = [1, 2, 4] if a.quick else list(range(plant.nstates + 1))
     if not a.quick:
         # hinfsyn fails on the raw plant ("had not full row rank"): time it on the
@@ -106,8 +106,8 @@ def main(argv=None):
           "(0,0) dB   (+50,-50) dB  IPOPT it")
     for k in orders:
         d, t_first, t_med, (lo, hi) = time_design(plant, k, a.repeats)
-        r0 = hc.peak_reduction(sdof, act, d.controller)
-        r1 = hc.peak_reduction(sdof, act.with_errors(0.5, -0.5), d.controller)
+        r0 = hc.peak_reduction(d.controller, structure=sdof, actuator=act)
+        r1 = hc.peak_reduction(d.controller, structure=sdof, actuator=act.with_errors(0.5, -0.5))
         bt = trunc.get(k, math.inf)
         print(f"{k:2d}  {d.gamma / gopt:9.6f}  {bt / gopt:9.6f}  {t_first:8.3f}  {t_med:8.3f} "
               f"({lo:.3f}-{hi:.3f})  {t_med / t_hinfsyn:8.3f}  {r0.reduction_db:8.2f}  "
@@ -115,7 +115,7 @@ def main(argv=None):
     print("\nnon-paper plants (hinf_casadi.reference)")
     for name, ks in (("other_pair", (1, 2, 4)), ("ncf_unstable", (0, 1)),
                      ("ncf_integrator", (0, 1))):
-        ref = hc.REFERENCE_PLANTS[name]
+        ref = hc.paper.REFERENCE_PLANTS[name]
         p = ref.plant()
         for k in ks:
             d, t_first, t_med, _ = time_design(p, k, 1)

@@ -37,12 +37,12 @@ def _plant():
 
 
 def run_riccati(g):
-    d = hc.riccati_synthesis(g)
+    d = hc.synthesis.riccati_synthesis(g)
     return d.gamma_claimed, d.controller
 
 
 def run_lmi(g):
-    d = hc.lmi_synthesis(g)
+    d = hc.synthesis.lmi_synthesis(g)
     return d.gamma_claimed, d.controller
 
 

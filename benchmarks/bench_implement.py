@@ -78,7 +78,7 @@ from hinf_casadi.lft import controller_matrices  # noqa: E402
 
 
 def _designs():
-    plant = hc.reference_plant("paper_controller2")
+    plant = hc.paper.reference_plant("paper_controller2")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HinfCasadiWarning)
         return plant, {"order 2": hc.synthesize(plant, order=2, seed=0),

@@ -42,15 +42,14 @@ import control as ct
 import numpy as np
 
 import hinf_casadi as hc
-from hinf_casadi.frd import sample_frd
 from hinf_casadi.identify import actuator_frf, identify_actuator
-from hinf_casadi.plate import (
+from hinf_casadi.paper.plate import (
     PAPER_PLATE_PEAKS_HZ,
     TABLE3_CUTOFF_HZ,
-    PlateStructure,
     butterworth_lowpass,
     table3_analog,
 )
+from hinf_casadi.structures import PlateStructure, sample_frd
 
 F_FRD = np.geomspace(1.0, 1e4, 2000)
 F_ID = np.geomspace(5.0, 500.0, 400)
@@ -66,7 +65,7 @@ def _median_range(xs):
 
 
 def bench_frd(seeds: int, repeats: int) -> bool:
-    plant = hc.reference_plant("paper_controller2")
+    plant = hc.paper.reference_plant("paper_controller2")
     designs = {"C2 full order": hc.synthesize(plant),
                "order 4 (seed 0)": hc.synthesize(plant, order=4, seed=0)}
     structures = {"SDOF object": hc.SDOFStructure.paper(),
@@ -165,7 +164,7 @@ def bench_plate() -> bool:
     print(f"   bare plate, ideal clamp: {bare[0]:.1f} / {bare[1]:.1f} / {bare[2]:.1f} Hz "
           "(issue: about 139 / 413 / 860 Hz)")
     zero = ct.ss([], [], [], [[0.0]])
-    res = hc.peak_reduction(plate, act, zero, band=(50.0, 1000.0)).resonances
+    res = hc.peak_reduction(zero, structure=plate, actuator=act, band=(50.0, 1000.0)).resonances
     peaks = [r.frequency_hz for r in res]
     print("   uncontrolled FRF peaks with the Table 1 actuator (actual_system, 50-1000 Hz): "
           + ", ".join(f"{p:.2f}" for p in peaks) + " Hz")
@@ -202,12 +201,12 @@ def bench_table3(quick: bool) -> None:
     print("   cutoff sensitivity, case (0, 0):")
     act = hc.ProofMassActuator.paper()
     plate = PlateStructure.paper()
-    d = hc.synthesize(hc.reference_plant("paper_controller2"))
+    d = hc.synthesize(hc.paper.reference_plant("paper_controller2"))
     cutoffs = (1500.0, 2000.0, 3000.0, None) if quick else (1000.0, 1500.0, 2000.0, 3000.0,
                                                             5000.0, None)
     for fc in cutoffs:
         K = d.controller if fc is None else ct.series(d.controller, butterworth_lowpass(fc))
-        r = hc.peak_reduction(plate, act, K)
+        r = hc.peak_reduction(K, structure=plate, actuator=act)
         label = "no filter" if fc is None else f"{fc:.0f} Hz"
         if r.stable:
             db = {round(x.frequency_hz): x.reduction_db for x in r.resonances}
@@ -221,15 +220,17 @@ def bench_table3(quick: bool) -> None:
 
     K = ct.series(d.controller, butterworth_lowpass(TABLE3_CUTOFF_HZ))
     for z in (0.002, 0.01, 0.02, 0.1):
-        r = hc.peak_reduction(replace(plate, damping_ratio=z), act, K)
+        r = hc.peak_reduction(K, structure=replace(plate, damping_ratio=z), actuator=act)
         db = [min(r.resonances, key=lambda x, t=t: abs(x.frequency_hz - t)).reduction_db
               for t in PAPER_PLATE_PEAKS_HZ]
         print(f"     zeta = {z:5.3f}: {db[0]:6.1f} / {db[1]:6.1f} dB")
     print("   data-based check on the twin sampled as FRF (2000 points, 1 Hz - 10 kHz), case "
           "(0, 0):")
     unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-    rep = hc.robustness(K, act, unc, sample_frd(plate, F_FRD), grid=11)
-    ref = hc.robustness(K, act, unc, plate, grid=11)
+    rep = hc.robustness(
+        K, actuator=act, uncertainty=unc, structure=sample_frd(plate, F_FRD), grid=11
+    )
+    ref = hc.robustness(K, actuator=act, uncertainty=unc, structure=plate, grid=11)
     print(f"     FRD alpha* = {rep.margin:.6f} vs state space {ref.margin:.6f}; "
           f"{rep.verdict()[:150]}...")
     print()

@@ -36,7 +36,7 @@ def paper_loop():
     act = hc.ProofMassActuator.paper()
     plant = hc.generalized_plant(act, hc.VirtualStructure.paper(),
                                  hc.ActuatorUncertainty.fraction(act, 0.5, 0.5))
-    scaled, scaling = hc.scale_plant(plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
+    scaled, scaling = hc.scaling.scale_plant(plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
     S = scaled.system
     out = slycot.sb10ad(S.nstates, S.ninputs, S.noutputs, 1, 1, 1e5, np.asarray(S.A),
                         np.asarray(S.B), np.asarray(S.C), np.asarray(S.D), job=1)
@@ -73,7 +73,7 @@ def dense_sweep(sys, points=2000):
     p = np.linalg.eigvals(np.asarray(sys.A, dtype=float))
     mags = np.abs(p[np.abs(p) > 0])
     w = np.logspace(np.log10(mags.min()) - 2, np.log10(mags.max()) + 2, points)
-    return float(np.linalg.svd(hc.frf(sys, w), compute_uv=False)[:, 0].max())
+    return float(np.linalg.svd(hc.lft.frf(sys, w), compute_uv=False)[:, 0].max())
 
 
 METHODS = {
@@ -117,7 +117,7 @@ def main(argv=None):
         for meth, (med, iqr, val) in rows.items():
             print(f"{name:12s} {sys.nstates:3d} {meth:10s} {med * 1e3:10.3f} {iqr * 1e3:8.3f} "
                   f"{med / base:9.2f} {val:16.10g} {(val - ref) / ref:9.1e}")
-    cert = hc.hinf_norm_certificate(systems["paper-loop"])
+    cert = hc.norms.hinf_norm_certificate(systems["paper-loop"])
     print(f"\npaper loop certificate: {cert.message}; peak at {cert.omega_peak:.6g} rad/s, "
           f"{cert.iterations} level test(s), {cert.evaluations} evaluations")
 

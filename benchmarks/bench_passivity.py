@@ -52,8 +52,11 @@ def _reference(K, act, unc, fc):
     limit = min(act.stiffness / unc.stiffness, act.damping / unc.damping)
 
     def passive(beta):
-        return all(np.min(hc.actuator_impedance(K, unc.actual(act, dk, dc), f).real) >= 0
-                   for dk, dc in beta * pts)
+        return all(
+            np.min(hc.actuator_impedance(K, actuator=unc.actual(act, dk, dc), frequency_hz=f).real)
+            >= 0
+            for dk, dc in beta * pts
+        )
 
     lo, hi = 0.0, limit * (1 - 1e-9)
     if passive(hi):
@@ -75,13 +78,13 @@ def main(argv=None) -> int:
           f"{'f_crit Hz':>9s} {'median s':>9s} {'(min-max)':>17s}")
     worst, slowest = 0.0, 0.0
     for name, K in _controllers(plant, act).items():
-        rep = hc.passivity(K, act, unc)
+        rep = hc.passivity(K, actuator=act, uncertainty=unc)
         ref = _reference(K, act, unc, rep.critical_frequency_hz)
         rel = abs(rep.margin - ref) / max(ref, 1e-300)
         times = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            hc.passivity(K, act, unc)
+            hc.passivity(K, actuator=act, uncertainty=unc)
             times.append(time.perf_counter() - t0)
         med = statistics.median(times)
         worst, slowest = max(worst, rel), max(slowest, med)

@@ -53,17 +53,19 @@ def _designs(quick: bool):
     g2 = hc.generalized_plant(act, vs, unc)
     g1 = hc.generalized_plant(act, vs)
     out = {}
-    out["C2-riccati"] = hc.riccati_synthesis(g2).controller
+    out["C2-riccati"] = hc.synthesis.riccati_synthesis(g2).controller
     try:
-        out["C1-eps0.1"] = hc.riccati_synthesis(hc.regularize(g1, 0.1)).controller
+        out["C1-eps0.1"] = hc.synthesis.riccati_synthesis(
+            hc.synthesis.regularize(g1, 0.1)
+        ).controller
     except hc.SynthesisError:
-        out["C1-eps0.1"] = hc.lmi_synthesis(hc.regularize(g1, 0.1)).controller
+        out["C1-eps0.1"] = hc.synthesis.lmi_synthesis(hc.synthesis.regularize(g1, 0.1)).controller
     out["C2-sb10ad"] = _sb10ad(g2, 2e4)
     rng = np.random.default_rng(20261212)
     n_rand = 2 if quick else 4
     while sum(k.startswith("rand") for k in out) < n_rand:
         K = _random_controller(rng)
-        if hc.robustness(K, act, unc, vs=vs, grid=2).nominal_stable:
+        if hc.robustness(K, actuator=act, uncertainty=unc, vs=vs, grid=2).nominal_stable:
             out[f"rand-{sum(k.startswith('rand') for k in out)}"] = K
     return act, vs, unc, out
 
@@ -94,7 +96,7 @@ def _loop(K, act, unc, vs):
     Km = controller_matrices(as_controller(K))
 
     def model(dk, dc):
-        G = hc.vco_state_space(unc.actual(act, dk, dc), vs)
+        G = hc.models.vco_state_space(unc.actual(act, dk, dc), vs)
         return loop_arrays(G.A, G.B, np.asarray(G.C)[4:5], np.asarray(G.D)[4:5], Km)
 
     return build_affine_loop(model, 1.0)
@@ -153,10 +155,14 @@ def bench_margin(act, vs, unc, designs, repeats, n_grid):
           f"{'alpha_grid':>10s} {'rel.diff':>9s}")
     worst_t, worst_d = 0.0, 0.0
     for name, K in designs.items():
-        rep = hc.robustness(K, act, unc, vs=vs, grid=2)
-        med, lo, hi = _time(lambda K=K: hc.robustness(K, act, unc, vs=vs, grid=2), repeats)
+        rep = hc.robustness(K, actuator=act, uncertainty=unc, vs=vs, grid=2)
+        med, lo, hi = _time(
+            lambda K=K: hc.robustness(K, actuator=act, uncertainty=unc, vs=vs, grid=2), repeats
+        )
         tm = statistics.median(
-            hc.robustness(K, act, unc, vs=vs, grid=2).timings["margin"] for _ in range(5))
+            hc.robustness(K, actuator=act, uncertainty=unc, vs=vs, grid=2).timings["margin"]
+            for _ in range(5)
+        )
         loop = _loop(K, act, unc, vs)
         tmax = min(2.5 * rep.margin, 0.999 * act.stiffness / unc.stiffness) \
             if rep.margin > 0 else 1.0
@@ -178,9 +184,14 @@ def bench_margin(act, vs, unc, designs, repeats, n_grid):
 
 def bench_grid(act, unc, K, repeats, n_subset):
     st = hc.SDOFStructure.paper()
-    rep = hc.robustness(K, act, unc, st, grid=101)
-    med, lo, hi = _time(lambda: hc.robustness(K, act, unc, st, grid=101), repeats)
-    parts = [hc.robustness(K, act, unc, st, grid=101).timings for _ in range(3)]
+    rep = hc.robustness(K, actuator=act, uncertainty=unc, structure=st, grid=101)
+    med, lo, hi = _time(
+        lambda: hc.robustness(K, actuator=act, uncertainty=unc, structure=st, grid=101), repeats
+    )
+    parts = [
+        hc.robustness(K, actuator=act, uncertainty=unc, structure=st, grid=101).timings
+        for _ in range(3)
+    ]
     gmed = statistics.median(p["grid"] for p in parts)
     # baseline: per-point path (direct loop + eigenvalues + analysis.peak_reduction)
     rng = np.random.default_rng(1)
@@ -190,8 +201,8 @@ def bench_grid(act, unc, K, repeats, n_subset):
     t0 = time.perf_counter()
     for dk, dc in pts:
         a = unc.actual(act, dk, dc)
-        np.linalg.eigvals(np.asarray(closed_loop(st, a, K).A, dtype=float))
-        peak_reduction(st, a, K, band=rep.band)
+        np.linalg.eigvals(np.asarray(closed_loop(K, structure=st, actuator=a).A, dtype=float))
+        peak_reduction(K, structure=st, actuator=a, band=rep.band)
     per_pt = (time.perf_counter() - t0) / n_subset
     base = per_pt * 101 * 101
     print("2. 101 x 101 grid, SDOF structure (eigenvalues + Table 2 map + peak ratio + worst "
@@ -214,7 +225,9 @@ def certificate_column(act, vs, unc, designs):
           f"{'critical (ErK %, ErC %)':>25s} {'certified':>9s}")
     for name in ("C1-eps0.1", "C2-riccati", "C2-sb10ad"):
         for label, s in (("design", None), ("SDOF", st)):
-            r = hc.robustness(designs[name], act, unc, s, grid=11, vs=vs)
+            r = hc.robustness(
+                designs[name], actuator=act, uncertainty=unc, structure=s, grid=11, vs=vs
+            )
             ek, ec = r.critical_percent
             print(f"{name:12s} {label:>10s} {r.margin:9.5f} {r.critical_frequency_hz:9.3f} "
                   f"({ek:+10.3f}, {ec:+10.3f}) {'yes' if r.certified else 'no':>9s}")

@@ -41,7 +41,7 @@ Figures:
    and whether the final table equals the uninterrupted run's.
 3. **Pareto search.** The front of the table over (max min added damping, max
    alpha* on the SDOF object, min order) with alpha* >= 1, and the designs that
-   beat the paper's Controller 2 (``hc.synthesize(hc.reference_plant
+   beat the paper's Controller 2 (``hc.synthesize(hc.paper.reference_plant
    ("paper_controller2"))``, checked the same way) in minimum added damping
    over 100-1000 Hz (a) at alpha* >= 1 and (b) at alpha* >= Controller 2's own
    alpha* -- or the statement that none exists on this grid. The figure is
@@ -262,7 +262,7 @@ def run_kill(hc, axes, quick: bool, workers: int, reference) -> dict:
             child.wait()
     t_kill = time.perf_counter() - t
     time.sleep(0.5)
-    before = hc.load_sweep(folder)
+    before = hc.sweeps.load_sweep(folder)
     tmp_files = sorted(f for f in os.listdir(folder) if f.startswith(".") and
                        f.endswith(".tmp"))
     t = time.perf_counter()
@@ -290,7 +290,7 @@ def run_kill(hc, axes, quick: bool, workers: int, reference) -> dict:
 def run_pareto(hc, table, out_dir: str, stem: str) -> dict:
     from hinf_casadi.plotting import plot_pareto, save_figure
 
-    c2 = hc.reference_row()
+    c2 = hc.paper.reference_row()
     md2, a2 = c2["min_added_damping"], c2["alpha_sdof"]
     ok = [r for r in table.ok if r["design_order"] <= 4]
     front = hc.pareto(table, OBJECTIVES, bounds={"alpha_sdof": (1.0, None)})
@@ -399,7 +399,7 @@ def main(argv=None) -> int:
                                                              args.workers, procs)
     par = run_pareto(hc, serial, args.out, stem)
     doc = {"benchmark": "bench_sweep", "quick": args.quick, "points": serial.n_points,
-           "axes": axes, "checks": "hc.SweepChecks() defaults",
+           "axes": axes, "checks": "hc.sweeps.SweepChecks() defaults",
            "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                        "platform": platform.platform(), "hinf_casadi": hc.__version__,
                        "hinf_casadi_path": os.path.dirname(hc.__file__)},

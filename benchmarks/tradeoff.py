@@ -57,17 +57,21 @@ def _design(plant, kind: str, order: int, init, seed: int):
 
 def _figures(d, act, unc, structures, gamma_star) -> dict:
     sdof = hc.SDOFStructure.paper()
-    alpha = hc.robustness(d, act, unc, vs=d.plant.vs, grid=2, refine=False).margin
-    alpha_sdof = hc.robustness(d, act, unc, sdof, grid=2, refine=False).margin
-    pas = hc.passivity(d, act, unc)
+    alpha = hc.robustness(
+        d, actuator=act, uncertainty=unc, vs=d.plant.vs, grid=2, refine=False
+    ).margin
+    alpha_sdof = hc.robustness(
+        d, actuator=act, uncertainty=unc, structure=sdof, grid=2, refine=False
+    ).margin
+    pas = hc.passivity(d, actuator=act, uncertainty=unc)
     red = {}
     for erk, erc in CORNERS:
-        r = hc.peak_reduction(sdof, act.with_errors(erk, erc), d)
+        r = hc.peak_reduction(d, structure=sdof, actuator=act.with_errors(erk, erc))
         red[f"{erk:+.1f},{erc:+.1f}"] = {
             "peak_to_peak_db": r.peak_to_peak_db if r.stable else None,
             "at_open_loop_peak_db": r.reduction_db if r.stable else None,
             "closed_loop_peak_hz": r.closed_loop_peak_hz, "stable": r.stable}
-    survey = hc.stability_survey(d, act, unc, structures)
+    survey = hc.stability_survey(d, actuator=act, uncertainty=unc, structures=structures)
     return {"gamma": d.gamma, "gamma_ratio": d.gamma / gamma_star, "alpha_design": alpha,
             "alpha_sdof": alpha_sdof, "beta": pas.margin,
             "min_added_damping_n_s_per_m": pas.min_added_damping(BAND),
@@ -88,7 +92,7 @@ def run(args) -> dict:
     act = hc.ProofMassActuator.paper()
     unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
     plant = hc.generalized_plant(act, hc.VirtualStructure.paper(), unc)
-    structures = hc.random_chain_structures(args.structures, seed=args.seed)
+    structures = hc.structures.random_chain_structures(args.structures, seed=args.seed)
     c2 = hc.synthesize(plant)
     rows, designs, prev = [], {}, {k: None for k in KINDS}
     for order in args.orders:
@@ -165,8 +169,10 @@ def plot(res, path: Path) -> None:
     for label, d in items:
         if d is None:
             continue
-        _, worst, _ = hc.added_damping_bounds(d, act, unc, f)
-        ax.semilogx(f, worst, color=hc.design_color(label), lw=1.4, label=label)
+        _, worst, _ = hc.robust.added_damping_bounds(
+            d, actuator=act, uncertainty=unc, frequency_hz=f
+        )
+        ax.semilogx(f, worst, color=hc.plotting.design_color(label), lw=1.4, label=label)
     ax.axhline(0.0, color="0.3", lw=0.8)
     ax.axvspan(*BAND, color="0.9", zorder=0, label="100-1000 Hz band")
     ax.set_yscale("symlog", linthresh=10.0)

@@ -1,21 +1,36 @@
 """hinf_casadi: model-free robust H-infinity vibration control with a virtual controlled object.
 
-The folders are the pipeline, one stage per module::
+The package is layered; a module imports only from its own layer or below (a test
+keeps it so, function-level imports included)::
 
-    models, uncertainty        actuator, virtual structure, structures (eqs 1-14)
-    plant, scaling             generalized plants (eqs 15-18) and their scaling
-    synthesis/                 full order (Riccati, LMI), reduction, fixed order (CasADi)
-    norms, robust/             certificates: H-infinity norm, the actuator-error box
-    analysis, reference        closed loops with structures, Table 2, reference plants
-    plotting, io/, cli/        figures, HDF5 archive, the hinf-casadi command
+    0  _version, exceptions, _validate, _deprecation, _lru, _atomic, _jsonfmt, _tables
+    1  lft, norms, _result, plotting/          LTI helpers, the H-infinity certificate, figures
+    2  structures/, sampling                   what the actuator is mounted on; the DSP chain
+    3  models, uncertainty                     actuator, virtual structure (eqs 1-14)
+    4  plant, scaling, design, analysis/, identify   generalized plant (eqs 15-18), closed loops
+    5  robust/                                 certificates: alpha*, beta*, measured data
+    6  synthesis/                              full order (Riccati, LMI), fixed order (CasADi)
+    7  dsp/                                    the controller on a DSP
+    8  sweeps/                                 design-space sweeps
+    9  paper/                                  Tables 2/3, Fig. 3/6, the plate, the benchmark
+    10 io/, cli/                               archive, FRF files, the hinf-casadi command
+
+The top level holds the workflow, from models to the DSP; everything else is in the
+submodules (``hc.structures``, ``hc.synthesis``, ``hc.robust``, ``hc.analysis``,
+``hc.dsp``, ``hc.io``, ``hc.plotting``, ``hc.paper``). Names that lived at the top level
+before 0.2.1 still work there until 0.3, with a DeprecationWarning naming their place.
 
 Sign convention: u = K y (positive feedback, the paper's Fig. 4(b)). With
 python-control, close a loop with ``ct.feedback(G, K, sign=+1)``.
 """
 
-from ._deprecation import deprecated_function as _deprecated
+import importlib as _importlib
+
+from ._deprecation import moved_attribute as _moved
 from ._version import __version__ as __version__
+from .analysis import closed_loop, peak_reduction, stability_survey
 from .design import Design
+from .dsp import Implementation, implement
 from .exceptions import (
     ArchiveError,
     AssumptionError,
@@ -24,272 +39,132 @@ from .exceptions import (
     ParameterError,
     SynthesisError,
 )
-from .lft import frf, lower_lft
+from .identify import identify_actuator, uncertainty_from_fits
+from .io import load_design, save_design
 from .models import (
     ProofMassActuator,
-    SDOFStructure,
     VirtualStructure,
     actual_system,
-    chain_structure,
-    check_design_condition,
     propose_virtual_structure,
-    random_chain_structures,
-    transmissibility,
     valid_band,
-    vco_state_space,
 )
+from .norms import certify, hinf_norm
 from .plant import GeneralizedPlant, generalized_plant
-from .scaling import PlantScaling, scale_plant
-from .uncertainty import ActuatorUncertainty, nominal_tf, perturbed_tf, weight_tf
-
-# isort: split
-# --- synthesis ---
+from .robust import PassivityReport, RobustnessReport, actuator_impedance, passivity, robustness
+from .sampling import Butterworth, Sampled
+from .structures import PlateStructure, SDOFStructure, Structure, as_structure, chain_structure
+from .sweeps import pareto, sweep
 from .synthesis import (
-    AssumptionReport,
-    check_assumptions,
-    lmi_synthesis,
-    regularize,
-    riccati_synthesis,
-    synthesize,
-)
-from .synthesis.reduction import (
-    BalancedTruncation,
-    balanced_truncation,
-    balanced_truncation_report,
-)
-from .synthesis.requirements import (
     AddedDamping,
     Hinf,
     MaxPoleFrequency,
     Passivity,
-    RequirementResult,
     RobustStability,
     StrictlyProper,
+    synthesize,
 )
-
-# isort: split
-# --- certificates ---
-from .norms import LoopCertificate, NormCertificate, certify, hinf_norm, hinf_norm_certificate
-from .robust import RobustnessReport, robustness
-from .robust.passivity import (
-    PassivityReport,
-    actuator_impedance,
-    added_damping_bounds,
-    passivity,
-)
-
-# isort: split
-# --- analysis and reference data ---
-from .analysis import (
-    PaperFRF,
-    PeakReduction,
-    Resonance,
-    StabilitySurvey,
-    closed_loop,
-    open_loop,
-    paper_frf,
-    peak_reduction,
-    stability_survey,
-)
-from .reference import PAPER_TABLE2, REFERENCE_PLANTS, ReferencePlant, reference_plant
-
-# isort: split
-# --- measured data: FRF structures, actuator identification, the plate twin ---
-from .frd import (
-    FRDNyquist,
-    FRDPeakReduction,
-    FRDRobustnessReport,
-    frd_closed_loop,
-    frd_open_loop,
-    frf_kind,
-    sample_frd,
-    validate_frd,
-)
-from .identify import (
-    ActuatorFit,
-    actuator_frf,
-    actuator_from_fits,
-    identify_actuator,
-    uncertainty_from_fits,
-)
-from .plate import PlateStructure, butterworth_lowpass, calibrate_plate, table3_analog
-from .reference import PAPER_PLATE_PEAKS_HZ, PAPER_TABLE3
-
-# isort: split
-# --- the controller on a DSP ---
-from .dsp import (
-    BoxSimulation,
-    Butterworth,
-    FsSweep,
-    Implementation,
-    QuantizationReport,
-    implement,
-    sweep_fs,
-)
-
-# isort: split
-# --- design sweeps ---
-from .sweeps import SweepCheck, SweepChecks, SweepResult, load_sweep, pareto, reference_row, sweep
-
-# isort: split
-# --- files and figures ---
-from .io import DesignArchive, load_archive, load_design, register_dataclass, save_design
-from .io.frf_files import (
-    load_structure,
-    read_frf_csv,
-    read_frf_h5,
-    read_uff58,
-    save_frf_h5,
-    write_frf_csv,
-    write_uff58,
-)
-from .plotting import (
-    design_color,
-    plot_controller_bode,
-    plot_fig6,
-    plot_margin_vs_fs,
-    plot_paper_frf,
-    plot_pareto,
-    plot_robustness,
-    plot_transmissibility,
-    save_figure,
-)
-
-#: deprecated alias of :func:`frf` (same array layout; removed in 0.3)
-freqresp = _deprecated(frf, "freqresp")
+from .uncertainty import ActuatorUncertainty
 
 __all__ = [
-    # models and plants
-    "ActuatorUncertainty",
-    "GeneralizedPlant",
-    "PlantScaling",
+    # models, structures, the generalized plant
     "ProofMassActuator",
-    "SDOFStructure",
     "VirtualStructure",
-    "actual_system",
-    "chain_structure",
-    "check_design_condition",
-    "generalized_plant",
-    "nominal_tf",
-    "perturbed_tf",
-    "propose_virtual_structure",
-    "random_chain_structures",
-    "scale_plant",
-    "transmissibility",
+    "ActuatorUncertainty",
     "valid_band",
-    "vco_state_space",
-    "weight_tf",
+    "propose_virtual_structure",
+    "Structure",
+    "as_structure",
+    "SDOFStructure",
+    "PlateStructure",
+    "chain_structure",
+    "actual_system",
+    "GeneralizedPlant",
+    "generalized_plant",
     # synthesis and its requirements
-    "AddedDamping",
-    "AssumptionReport",
-    "BalancedTruncation",
+    "synthesize",
     "Design",
     "Hinf",
-    "MaxPoleFrequency",
-    "Passivity",
-    "RequirementResult",
     "RobustStability",
+    "Passivity",
+    "AddedDamping",
+    "MaxPoleFrequency",
     "StrictlyProper",
-    "balanced_truncation",
-    "balanced_truncation_report",
-    "check_assumptions",
-    "lmi_synthesis",
-    "regularize",
-    "riccati_synthesis",
-    "synthesize",
-    # certificates
-    "LoopCertificate",
-    "NormCertificate",
-    "PassivityReport",
-    "RobustnessReport",
-    "actuator_impedance",
-    "added_damping_bounds",
-    "certify",
+    # certificates and closed loops
     "hinf_norm",
-    "hinf_norm_certificate",
-    "passivity",
+    "certify",
     "robustness",
-    # analysis, reference data
-    "PAPER_TABLE2",
-    "PaperFRF",
-    "PeakReduction",
-    "REFERENCE_PLANTS",
-    "ReferencePlant",
-    "Resonance",
-    "StabilitySurvey",
+    "RobustnessReport",
+    "passivity",
+    "PassivityReport",
+    "actuator_impedance",
     "closed_loop",
-    "frf",
-    "lower_lft",
-    "open_loop",
-    "paper_frf",
     "peak_reduction",
-    "reference_plant",
     "stability_survey",
-    # measured data, the plate twin
-    "ActuatorFit",
-    "FRDNyquist",
-    "FRDPeakReduction",
-    "FRDRobustnessReport",
-    "PAPER_PLATE_PEAKS_HZ",
-    "PAPER_TABLE3",
-    "PlateStructure",
-    "actuator_from_fits",
-    "actuator_frf",
-    "butterworth_lowpass",
-    "calibrate_plate",
-    "frd_closed_loop",
-    "frd_open_loop",
-    "frf_kind",
-    "identify_actuator",
-    "sample_frd",
-    "table3_analog",
-    "uncertainty_from_fits",
-    "validate_frd",
-    # the controller on a DSP
-    "BoxSimulation",
+    # the DSP
+    "Sampled",
     "Butterworth",
-    "FsSweep",
-    "Implementation",
-    "QuantizationReport",
     "implement",
-    "sweep_fs",
-    # design sweeps
-    "SweepCheck",
-    "SweepChecks",
-    "SweepResult",
-    "load_sweep",
-    "pareto",
-    "reference_row",
+    "Implementation",
+    # sweeps, measured data, files
     "sweep",
-    # files and figures
-    "DesignArchive",
-    "design_color",
-    "load_archive",
-    "load_design",
-    "load_structure",
-    "plot_controller_bode",
-    "plot_fig6",
-    "plot_margin_vs_fs",
-    "plot_paper_frf",
-    "plot_pareto",
-    "plot_robustness",
-    "plot_transmissibility",
-    "read_frf_csv",
-    "read_frf_h5",
-    "read_uff58",
-    "register_dataclass",
+    "pareto",
+    "identify_actuator",
+    "uncertainty_from_fits",
     "save_design",
-    "save_figure",
-    "save_frf_h5",
-    "write_frf_csv",
-    "write_uff58",
+    "load_design",
     # exceptions and warnings
-    "ArchiveError",
-    "AssumptionError",
-    "CertificateError",
-    "HinfCasadiWarning",
     "ParameterError",
     "SynthesisError",
-    # deprecated (removed in 0.3)
-    "freqresp",
+    "CertificateError",
+    "AssumptionError",
+    "ArchiveError",
+    "HinfCasadiWarning",
 ]
+
+#: submodules loaded on first attribute access (matplotlib, dask, ... stay unimported)
+_LAZY_MODULES = ("plotting", "paper", "cli")
+
+#: names of the top level before 0.2.1 and where they are now (DeprecationWarning, until 0.3)
+_MOVED = {}
+for _mod, _names in {
+    "hinf_casadi.models": ("check_design_condition", "transmissibility", "vco_state_space"),
+    "hinf_casadi.structures": ("random_chain_structures", "sample_frd", "validate_frd",
+                               "frf_kind"),
+    "hinf_casadi.uncertainty": ("nominal_tf", "perturbed_tf", "weight_tf"),
+    "hinf_casadi.scaling": ("PlantScaling", "scale_plant"),
+    "hinf_casadi.lft": ("frf", "lower_lft"),
+    "hinf_casadi.synthesis": ("AssumptionReport", "BalancedTruncation", "RequirementResult",
+                              "balanced_truncation", "balanced_truncation_report",
+                              "check_assumptions", "lmi_synthesis", "regularize",
+                              "riccati_synthesis"),
+    "hinf_casadi.norms": ("LoopCertificate", "NormCertificate", "hinf_norm_certificate"),
+    "hinf_casadi.robust": ("added_damping_bounds", "FRDRobustnessReport"),
+    "hinf_casadi.analysis": ("PeakReduction", "Resonance", "StabilitySurvey", "open_loop",
+                             "FRDNyquist", "FRDPeakReduction", "frd_closed_loop",
+                             "frd_open_loop"),
+    "hinf_casadi.identify": ("ActuatorFit", "actuator_from_fits", "actuator_frf"),
+    "hinf_casadi.dsp": ("BoxSimulation", "FsSweep", "QuantizationReport", "sweep_fs"),
+    "hinf_casadi.sweeps": ("SweepCheck", "SweepChecks", "SweepResult", "load_sweep"),
+    "hinf_casadi.io": ("DesignArchive", "load_archive", "register_dataclass", "load_structure",
+                       "read_frf_csv", "read_frf_h5", "read_uff58", "save_frf_h5",
+                       "write_frf_csv", "write_uff58"),
+    "hinf_casadi.plotting": ("design_color", "plot_controller_bode", "plot_margin_vs_fs",
+                             "plot_paper_frf", "plot_pareto", "plot_robustness", "save_figure"),
+    "hinf_casadi.paper": ("PAPER_TABLE2", "PAPER_TABLE3", "PAPER_PLATE_PEAKS_HZ",
+                          "REFERENCE_PLANTS", "ReferencePlant", "reference_plant", "PaperFRF",
+                          "paper_frf", "calibrate_plate", "butterworth_lowpass",
+                          "table3_analog", "reference_row", "plot_fig6",
+                          "plot_transmissibility"),
+}.items():
+    _MOVED.update(dict.fromkeys(_names, _mod))
+_MOVED["freqresp"] = ("hinf_casadi.lft", "frf")
+
+
+def __getattr__(name):
+    if name in _LAZY_MODULES:
+        return _importlib.import_module(f"{__name__}.{name}")
+    return _moved(__name__, name, _MOVED)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY_MODULES))

@@ -2,10 +2,10 @@
 
 import warnings as _warnings
 
-from .analysis import PaperFRF, paper_frf  # noqa: F401  (moved to hinf_casadi.analysis)
 from .io.archive import *  # noqa: F403
 from .io.archive import __all__ as _all
 from .io.h5codec import ALLOWED_DATACLASSES, register_dataclass  # noqa: F401
+from .paper import PaperFRF, paper_frf  # noqa: F401  (moved to hinf_casadi.paper)
 
 __all__ = [*_all, "ALLOWED_DATACLASSES", "register_dataclass", "PaperFRF", "paper_frf"]
 

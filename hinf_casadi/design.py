@@ -11,7 +11,7 @@ import numpy as np
 from ._deprecation import deprecated_alias
 from .plant import GeneralizedPlant
 
-__all__ = ["Design"]
+__all__ = ["Design", "design_inputs"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,3 +127,27 @@ class Design:
         if self.warnings:
             s += "; WARNING: " + "; ".join(self.warnings)
         return s
+
+
+def design_inputs(controller, actuator=None, uncertainty=None, vs=None) -> tuple:
+    """What an analysis needs from a controller argument: a Design fills in its plant's.
+
+    Parameters
+    ----------
+    controller : Design, control.StateSpace or control.TransferFunction
+        A :class:`Design` supplies ``actuator``, ``uncertainty`` and ``vs`` from its
+        plant wherever they are ``None``.
+    actuator, uncertainty, vs : optional
+        Explicit values win over the Design's.
+
+    Returns
+    -------
+    (controller, actuator, uncertainty, vs) : tuple
+        ``controller`` unchanged (coerce it with :func:`hinf_casadi.lft.as_controller`).
+    """
+    plant = getattr(controller, "plant", None) if isinstance(controller, Design) else None
+    if plant is not None:
+        actuator = plant.actuator if actuator is None else actuator
+        uncertainty = plant.uncertainty if uncertainty is None else uncertainty
+        vs = plant.vs if vs is None else vs
+    return controller, actuator, uncertainty, vs

@@ -38,9 +38,11 @@ import numpy as np
 from scipy import optimize, stats
 
 from . import _validate as v
-from .exceptions import ParameterError, warn
+from ._result import Result
+from .exceptions import ParameterError
 from .models import ProofMassActuator
-from .uncertainty import ActuatorUncertainty
+from .structures.kind import classify_slopes, frf_slopes
+from .uncertainty import ActuatorUncertainty, nominal_from_fits
 
 __all__ = ["ActuatorFit", "identify_actuator", "uncertainty_from_fits", "actuator_from_fits",
            "actuator_frf", "KINDS"]
@@ -81,7 +83,7 @@ def _kind(kind) -> str:
 
 
 @dataclass(frozen=True, eq=False)
-class ActuatorFit:
+class ActuatorFit(Result):
     """The result of :func:`identify_actuator`.
 
     Attributes
@@ -161,37 +163,7 @@ class ActuatorFit:
                 + f" ({self.confidence:.0%} intervals); rms relative residual "
                 f"{self.rms_residual:.3g}")
 
-    def plot(self):
-        """Measured and fitted FRF (magnitude, phase) and the relative residual (a Figure).
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-        """
-        from matplotlib.figure import Figure
-
-        from .plotting import OPEN_LOOP_COLOR, design_color
-
-        unit = "1" if self.kind == "blocked_force" else "(m/s^2)/N"
-        fig = Figure(figsize=(7.6, 7.0), layout="constrained")
-        ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
-        f = self.frequency_hz
-        col = design_color("actuator fit")
-        ax1.semilogx(f, 20 * np.log10(np.abs(self.measured)), ".", ms=3,
-                     color=OPEN_LOOP_COLOR, label="measured")
-        ax1.semilogx(f, 20 * np.log10(np.abs(self.fitted)), "-", color=col, label="fit")
-        ax1.set_ylabel(f"|H| [dB re {unit}]")
-        ax1.set_title(f"Actuator identification ({self.kind})")
-        ax1.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-        ax2.semilogx(f, np.degrees(np.angle(self.measured)), ".", ms=3, color=OPEN_LOOP_COLOR)
-        ax2.semilogx(f, np.degrees(np.angle(self.fitted)), "-", color=col)
-        ax2.set_ylabel("phase [deg]")
-        ax3.semilogx(f, 100 * np.abs(self.residuals), ".", ms=3, color=col)
-        ax3.set_ylabel("|fit / measured - 1| [%]")
-        ax3.set_xlabel("frequency [Hz]")
-        for ax in (ax1, ax2, ax3):
-            ax.grid(True, which="both", alpha=0.3)
-        return fig
+    _plotter = "plot_actuator_fit"
 
 
 def _model(phi, s, fixed_A):
@@ -279,8 +251,6 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
     >>> round(fit.actuator.stiffness)
     3518
     """
-    from .frd import _classify, frf_slopes
-
     kind = _kind(kind)
     if not isinstance(frd, ct.FrequencyResponseData):
         raise TypeError(f"frd must be a control.FrequencyResponseData, got {type(frd).__name__}")
@@ -314,7 +284,7 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
         raise ParameterError(f"{f.size} frequencies in the band; allowed: >= {3 * nparams}")
     confidence = v.in_range("confidence", confidence, 0.0, 1.0, lo_open=True, hi_open=True)
     lo, hi = frf_slopes(f, H)
-    shape = _classify(lo, hi, 12.0)
+    shape = classify_slopes(lo, hi, 12.0)
     if shape != "unclear" and not shape.startswith("accelerance"):
         raise ParameterError(
             f"the {kind} FRF should rise at +40 dB/decade below the suspension mode and be "
@@ -414,18 +384,6 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
         rms_residual=float(np.sqrt(np.mean(np.abs(res) ** 2))), dof=int(dof), covariance=cov)
 
 
-def _fit_list(fits) -> list:
-    if isinstance(fits, ActuatorFit):
-        return [fits]
-    out = list(fits)
-    if not out:
-        raise ParameterError("fits is empty; allowed: one ActuatorFit or a sequence of them")
-    for i, f in enumerate(out):
-        if not isinstance(f, ActuatorFit):
-            raise TypeError(f"fits[{i}] must be an ActuatorFit, got {type(f).__name__}")
-    return out
-
-
 def actuator_from_fits(fits) -> ProofMassActuator:
     """Nominal actuator of one or several fits: mid-range of the interval union of k and c.
 
@@ -440,19 +398,7 @@ def actuator_from_fits(fits) -> ProofMassActuator:
     -------
     ProofMassActuator
     """
-    fl = _fit_list(fits)
-    lo_m = max(f.intervals["mass"][0] for f in fl)
-    hi_m = min(f.intervals["mass"][1] for f in fl)
-    if lo_m > hi_m:
-        masses = ", ".join(f"{f.parameters['mass']:.4g} kg" for f in fl)
-        warn(f"the fits' proof-mass intervals do not overlap ({masses}); eq (10) has no mass "
-             "error, the nominal uses their mean")
-    m = float(np.mean([f.parameters["mass"] for f in fl]))
-    k_lo = min(f.intervals["stiffness"][0] for f in fl)
-    k_hi = max(f.intervals["stiffness"][1] for f in fl)
-    c_lo = min(f.intervals["damping"][0] for f in fl)
-    c_hi = max(f.intervals["damping"][1] for f in fl)
-    return ProofMassActuator(m, 0.5 * (k_lo + k_hi), 0.5 * (c_lo + c_hi))
+    return nominal_from_fits(fits)
 
 
 def uncertainty_from_fits(fits, nominal: ProofMassActuator | None = None, *,
@@ -481,15 +427,4 @@ def uncertainty_from_fits(fits, nominal: ProofMassActuator | None = None, *,
         When the box would reach k_0m <= 0 or c_0m < 0 (the spread is larger than the
         nominal values).
     """
-    fl = _fit_list(fits)
-    nominal = actuator_from_fits(fl) if nominal is None else nominal
-    if not isinstance(nominal, ProofMassActuator):
-        raise TypeError(f"nominal must be a ProofMassActuator, got {type(nominal).__name__}")
-    inflate = v.in_range("inflate", inflate, 1.0, math.inf)
-    ke = inflate * max(max(f.intervals["stiffness"][1] - nominal.stiffness,
-                           nominal.stiffness - f.intervals["stiffness"][0]) for f in fl)
-    ce = inflate * max(max(f.intervals["damping"][1] - nominal.damping,
-                           nominal.damping - f.intervals["damping"][0]) for f in fl)
-    unc = ActuatorUncertainty(max(ke, 0.0), max(ce, 0.0))
-    unc.validate_for(nominal)
-    return unc
+    return ActuatorUncertainty.from_fit(fits, nominal, inflate=inflate)

@@ -293,7 +293,7 @@ def frf(sys: ct.StateSpace, omega) -> np.ndarray:
     Examples
     --------
     >>> import control as ct
-    >>> from hinf_casadi import frf
+    >>> from hinf_casadi.lft import frf
     >>> frf(ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), [0.0, 1.0]).shape
     (2, 1, 1)
     """

@@ -1,8 +1,8 @@
-"""Physical models: proof-mass actuator, virtual structure, controlled objects.
+"""Physical models: the proof-mass actuator, the virtual structure, and the actuator mounted.
 
 This module owns the first stage of the pipeline: the actuator and the
-*virtual controlled object* of the paper (Section 2), eqs (1)-(9), and the
-actual structures used for analysis (Section 4, Fig. 5).
+*virtual controlled object* of the paper (Section 2), eqs (1)-(9), and the actual
+system of Fig. 2(a) -- the actuator on any structure of :mod:`hinf_casadi.structures`.
 
 Units are SI throughout: kg, N/m, N s/m, rad/s for ``omega`` and Hz for
 anything named ``f_*`` or ``*_hz``.
@@ -17,23 +17,37 @@ import control as ct
 import numpy as np
 
 from . import _validate as v
+from ._deprecation import moved_attribute
 from .exceptions import ParameterError
+from .structures import as_structure
+from .structures.sdof import MassSpringDamper
+from .structures.sdof import SDOFStructure as _SDOF
 
 __all__ = [
     "ProofMassActuator",
     "VirtualStructure",
-    "SDOFStructure",
     "vco_state_space",
     "transmissibility",
     "valid_band",
     "check_design_condition",
     "propose_virtual_structure",
     "actual_system",
-    "describe_structure",
-    "chain_structure",
-    "random_chain_structures",
     "MIN_SEPARATION",
+    "CONTROL_BAND_HZ",
+    "DAMPING_BAND_HZ",
 ]
+
+#: names that lived here before 0.2.1 (structures moved to hinf_casadi.structures)
+_MOVED = {"SDOFStructure": "hinf_casadi.structures", "chain_structure": "hinf_casadi.structures",
+          "random_chain_structures": "hinf_casadi.structures",
+          "describe_structure": "hinf_casadi.structures"}
+
+#: The control band of the paper's experiment (Section 5.1), Hz: the default band of the
+#: reduction figures (the open-loop peak is sought there).
+CONTROL_BAND_HZ = (50.0, 1000.0)
+#: The band (Hz) over which the added damping of a design is reported and optimized by
+#: default (the SDOF object's 146 Hz mode and the plate's modes up to 1 kHz).
+DAMPING_BAND_HZ = (100.0, 1000.0)
 
 #: A virtual structure must be at least this many times lighter and stiffer
 #: than the actuator; otherwise eq (4) (T_xv x1 ~ 1) cannot hold in any useful band.
@@ -41,32 +55,7 @@ MIN_SEPARATION = 10.0
 
 
 @dataclass(frozen=True)
-class _MassSpringDamper:
-    """Common part of the SDOF models: validated mass (kg), stiffness (N/m), damping (N s/m)."""
-
-    mass: float
-    stiffness: float
-    damping: float
-
-    #: how the model is named in error messages
-    _label = "model"
-
-    def __post_init__(self):
-        label = self._label
-        object.__setattr__(self, "mass", v.positive(f"{label} mass", self.mass, "kg"))
-        object.__setattr__(self, "stiffness",
-                           v.positive(f"{label} stiffness", self.stiffness, "N/m"))
-        object.__setattr__(self, "damping",
-                           v.nonnegative(f"{label} damping", self.damping, "N s/m"))
-
-    @property
-    def natural_frequency_hz(self) -> float:
-        """Undamped natural frequency sqrt(k/m)/(2 pi) in Hz."""
-        return math.sqrt(self.stiffness / self.mass) / (2 * math.pi)
-
-
-@dataclass(frozen=True)
-class ProofMassActuator(_MassSpringDamper):
+class ProofMassActuator(MassSpringDamper):
     """Proof-mass actuator modelled as an SDOF system (paper Section 2.1, Table 1).
 
     Parameters
@@ -100,7 +89,7 @@ class ProofMassActuator(_MassSpringDamper):
 
 
 @dataclass(frozen=True)
-class VirtualStructure(_MassSpringDamper):
+class VirtualStructure(MassSpringDamper):
     """SDOF virtual structure inserted between actuator and structure (Fig. 2(b)).
 
     Parameters
@@ -120,34 +109,6 @@ class VirtualStructure(_MassSpringDamper):
     def paper(cls) -> VirtualStructure:
         """Table 1 of the paper: m_v = 1e-5 kg, k_v = 7.0e5 N/m, c_v = 0."""
         return cls(1e-5, 7.0e5, 0.0)
-
-
-@dataclass(frozen=True)
-class SDOFStructure(_MassSpringDamper):
-    """SDOF controlled object of the simulation study (paper Section 4.1, Fig. 5).
-
-    Parameters
-    ----------
-    mass, stiffness, damping : float
-        m_1 in kg (> 0), k_1 in N/m (> 0), c_1 in N s/m (>= 0).
-    """
-
-    _label = "structure"
-
-    @classmethod
-    def paper(cls) -> SDOFStructure:
-        """Section 4.1: m_1 = 1.2 kg, k_1 = 1.0e6 N/m, c_1 = 10.95 N s/m (145.3 Hz)."""
-        return cls(1.2, 1.0e6, 10.95)
-
-    def state_space(self) -> ct.StateSpace:
-        """Force (N) to acceleration (m/s^2) model, states [x_1, xd_1]."""
-        m, k, c = self.mass, self.stiffness, self.damping
-        A = np.array([[0.0, 1.0], [-k / m, -c / m]])
-        B = np.array([[0.0], [1.0 / m]])
-        C = np.array([[-k / m, -c / m]])
-        D = np.array([[1.0 / m]])
-        return ct.ss(A, B, C, D, inputs=["f"], outputs=["a_1"], states=["x_1", "xd_1"],
-                     name="sdof_structure")
 
 
 def _check_pair(actuator: ProofMassActuator, vs: VirtualStructure) -> None:
@@ -380,9 +341,10 @@ def actual_system(structure, actuator: ProofMassActuator) -> ct.StateSpace:
 
     Parameters
     ----------
-    structure : SDOFStructure or control.StateSpace
-        The controlled object. A StateSpace must be SISO from the force
-        applied at the actuator point (N) to the acceleration there (m/s^2).
+    structure : any form :func:`hinf_casadi.structures.as_structure` accepts, with a model
+        The controlled object (force at the actuator point, N, to the acceleration
+        there, m/s^2): an SDOFStructure, a PlateStructure, a SISO StateSpace or
+        TransferFunction, or any Structure with a state space.
     actuator : ProofMassActuator
         The *actual* actuator (possibly with parameter errors).
 
@@ -393,27 +355,23 @@ def actual_system(structure, actuator: ProofMassActuator) -> ct.StateSpace:
         command force, N), output ``[a_1]`` (structure acceleration at the
         actuator point, m/s^2). States are the structure's followed by the
         actuator stroke ``r = x_0 - x_1`` and its rate.
-    """
-    from .frd import as_structure
 
-    # TransferFunction/PlateStructure -> StateSpace; rejects FRD and receptance/mobility models
-    structure = as_structure(structure, allow_frd=False)
-    if isinstance(structure, SDOFStructure):
-        G = structure.state_space()
-    elif isinstance(structure, ct.StateSpace):
-        G = structure
-    else:
-        raise TypeError(
-            "structure must be an SDOFStructure or a control.StateSpace, got "
-            f"{type(structure).__name__}"
-        )
-    if G.ninputs != 1 or G.noutputs != 1:
+    Raises
+    ------
+    ParameterError
+        ``structure`` is None (use the design model's vco_state_space) or measured
+        data without a state space.
+    """
+    st = as_structure(structure)
+    if st is None:
+        raise ParameterError("structure = None; allowed: a structure (the design model, "
+                             "actuator + virtual structure, is vco_state_space)")
+    G = st.state_space()
+    if G is None:
         raise ParameterError(
-            f"structure must have 1 input (force) and 1 output (acceleration), got "
-            f"{G.ninputs} inputs and {G.noutputs} outputs"
-        )
-    if not G.isctime():
-        raise ParameterError("structure must be a continuous-time system (dt = 0)")
+            f"structure is {st.describe()}: measured data have no state space, so no "
+            "state-space loop can be built; the data-based analyses (robustness, "
+            "peak_reduction, Implementation.passivity.check) accept it")
     if not isinstance(actuator, ProofMassActuator):
         raise TypeError(f"actuator must be a ProofMassActuator, got {type(actuator).__name__}")
     m0, k0, c0 = actuator.mass, actuator.stiffness, actuator.damping
@@ -439,143 +397,11 @@ def actual_system(structure, actuator: ProofMassActuator) -> ct.StateSpace:
     C = a1_x[None, :]
     D = a1_u[None, :]
     states = [f"s{i}" for i in range(ns)]
-    if isinstance(structure, SDOFStructure):
+    if isinstance(st, _SDOF):
         states = ["x_1", "xd_1"]
     return ct.ss(A, B, C, D, inputs=["f", "u"], outputs=["a_1"],
                  states=states + ["r", "rd"], name="actual_system")
 
 
-def describe_structure(structure) -> str:
-    """What a loop is closed around, for reports: the design model or which structure.
-
-    Parameters
-    ----------
-    structure : None, SDOFStructure or control.StateSpace
-        ``None`` is the design model (actuator + virtual structure, eqs 6-8).
-
-    Returns
-    -------
-    str
-        E.g. ``"design model"``, ``"SDOF object"`` (the paper's, Section 4.1),
-        ``"SDOF structure (m1 = 2 kg, ...)"`` or ``"given structure (6 states)"``.
-
-    Examples
-    --------
-    >>> from hinf_casadi.models import SDOFStructure, describe_structure
-    >>> describe_structure(None), describe_structure(SDOFStructure.paper())
-    ('design model', 'SDOF object')
-    """
-    if structure is None:
-        return "design model"
-    if isinstance(structure, SDOFStructure):
-        if structure == SDOFStructure.paper():
-            return "SDOF object"
-        return (f"SDOF structure (m1 = {structure.mass:.4g} kg, k1 = {structure.stiffness:.4g} "
-                f"N/m, c1 = {structure.damping:.4g} N s/m)")
-    n = getattr(structure, "nstates", None)
-    name = getattr(structure, "name", "") or ""
-    label = f"{name}: " if name and not name.startswith("sys[") else ""
-    return f"given structure ({label}{n} states)" if n is not None else "given structure"
-
-
-def chain_structure(masses, stiffnesses, damping_ratios, at: int = 0) -> ct.StateSpace:
-    """A passive N-DOF chain: masses in series on springs and dampers, the first grounded.
-
-    Mass i is joined to mass i - 1 (mass 0 to the ground) by spring k_i and a
-    damper c_i; the dampers are set so that each spring-mass pair i has damping
-    ratio ``damping_ratios[i]`` on its own (c_i = 2 zeta_i sqrt(k_i m_i)). Every
-    such chain is passive: its driving-point mobility is positive real.
-
-    Parameters
-    ----------
-    masses, stiffnesses, damping_ratios : sequence of float
-        m_i in kg (> 0), k_i in N/m (> 0), zeta_i (>= 0), all of length N >= 1.
-    at : int
-        Index of the mass where the actuator is attached (force in, acceleration out).
-
-    Returns
-    -------
-    control.StateSpace
-        Force (N) at mass ``at`` to its acceleration (m/s^2); 2N states
-        (positions then velocities). Accepted wherever a structure is.
-
-    Examples
-    --------
-    >>> import hinf_casadi as hc
-    >>> G = hc.chain_structure([1.2], [1e6], [0.005])   # the paper's SDOF object, nearly
-    >>> G.nstates, G.ninputs, G.noutputs
-    (2, 1, 1)
-    """
-    m = np.array([v.positive(f"masses[{i}]", x, "kg") for i, x in enumerate(masses)])
-    n = m.size
-    if n == 0:
-        raise ParameterError("masses is empty; allowed: at least one mass")
-    if len(stiffnesses) != n or len(damping_ratios) != n:
-        raise ParameterError(f"masses, stiffnesses and damping_ratios have lengths {n}, "
-                             f"{len(stiffnesses)}, {len(damping_ratios)}; allowed: equal")
-    k = np.array([v.positive(f"stiffnesses[{i}]", x, "N/m") for i, x in enumerate(stiffnesses)])
-    z = np.array([v.nonnegative(f"damping_ratios[{i}]", x) for i, x in enumerate(damping_ratios)])
-    at = v.integer("at", at, 0, n - 1)
-    c = 2.0 * z * np.sqrt(k * m)
-    Kmat = np.zeros((n, n))
-    Cmat = np.zeros((n, n))
-    for i in range(n):
-        Kmat[i, i] += k[i]
-        Cmat[i, i] += c[i]
-        if i > 0:
-            for M, val in ((Kmat, k[i]), (Cmat, c[i])):
-                M[i - 1, i - 1] += val
-                M[i - 1, i] -= val
-                M[i, i - 1] -= val
-    minv = 1.0 / m
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-minv[:, None] * Kmat, -minv[:, None] * Cmat]])
-    B = np.zeros((2 * n, 1))
-    B[n + at, 0] = minv[at]
-    C = A[n + at:n + at + 1, :].copy()
-    D = np.array([[minv[at]]])
-    return ct.ss(A, B, C, D, inputs=["f"], outputs=["a_1"],
-                 states=[f"x_{i}" for i in range(n)] + [f"xd_{i}" for i in range(n)],
-                 name=f"chain{n}_at{at}")
-
-
-def random_chain_structures(count: int, seed: int = 0, *, max_dof: int = 4,
-                            mass_kg=(0.2, 3.0), stiffness_n_per_m=(1e4, 3e6),
-                            damping_ratio=(0.002, 0.05)) -> list[ct.StateSpace]:
-    """Seeded random passive chains (:func:`chain_structure`) for Monte-Carlo checks.
-
-    N is uniform in 1..max_dof, masses, stiffnesses and damping ratios
-    log-uniform in their ranges, the actuator at a uniformly chosen mass.
-
-    Parameters
-    ----------
-    count : int
-        Number of structures (>= 1).
-    seed : int
-        Seed of ``numpy.random.default_rng``; the same seed gives the same list.
-    max_dof : int
-        Largest number of masses (>= 1).
-    mass_kg, stiffness_n_per_m, damping_ratio : (float, float)
-        Ranges (lo, hi), 0 < lo <= hi.
-
-    Returns
-    -------
-    list of control.StateSpace
-    """
-    count = v.integer("count", count, 1, None)
-    max_dof = v.integer("max_dof", max_dof, 1, None)
-    rng = np.random.default_rng(v.integer("seed", seed, 0, None))
-    ranges = {}
-    for name, (lo, hi) in (("mass_kg", mass_kg), ("stiffness_n_per_m", stiffness_n_per_m),
-                           ("damping_ratio", damping_ratio)):
-        lo, hi = v.positive(f"{name}[0]", lo), v.positive(f"{name}[1]", hi)
-        if hi < lo:
-            raise ParameterError(f"{name} = ({lo!r}, {hi!r}); allowed: lo <= hi")
-        ranges[name] = (math.log(lo), math.log(hi))
-    out = []
-    for _ in range(count):
-        n = int(rng.integers(1, max_dof + 1))
-        draw = {name: np.exp(rng.uniform(*r, size=n)) for name, r in ranges.items()}
-        out.append(chain_structure(draw["mass_kg"], draw["stiffness_n_per_m"],
-                                   draw["damping_ratio"], at=int(rng.integers(0, n))))
-    return out
+def __getattr__(name):
+    return moved_attribute(__name__, name, _MOVED)

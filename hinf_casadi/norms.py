@@ -625,7 +625,7 @@ def certify(plant, controller, rtol: float = 1e-6) -> LoopCertificate:
     Examples
     --------
     >>> import control as ct, hinf_casadi as hc
-    >>> cert = hc.certify(hc.reference_plant("ncf_integrator"), ct.ss([], [], [], [[-1.0]]))
+    >>> cert = hc.certify(hc.paper.reference_plant("ncf_integrator"), ct.ss([], [], [], [[-1.0]]))
     >>> round(cert.gamma, 6), cert.stable
     (1.414214, True)
     """

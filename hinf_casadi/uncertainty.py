@@ -14,8 +14,8 @@ import control as ct
 import numpy as np
 
 from . import _validate as v
-from .exceptions import ParameterError
-from .models import ProofMassActuator, VirtualStructure, _check_pair
+from .exceptions import ParameterError, warn
+from .models import ProofMassActuator, VirtualStructure, _check_pair, vco_state_space
 
 __all__ = [
     "ActuatorUncertainty",
@@ -23,6 +23,8 @@ __all__ = [
     "weight_tf",
     "perturbed_tf",
     "weight_state_space",
+    "fit_list",
+    "nominal_from_fits",
 ]
 
 
@@ -72,7 +74,8 @@ class ActuatorUncertainty:
         Parameters
         ----------
         fits : ActuatorFit or sequence of ActuatorFit
-            From :func:`hinf_casadi.identify_actuator`.
+            From :func:`hinf_casadi.identify_actuator` (anything with the
+            ``parameters`` and ``intervals`` dicts of an ActuatorFit).
         nominal : ProofMassActuator, optional
             The nominal actuator the box is centred on (default: the midpoint of the
             union of the fits' intervals).
@@ -83,9 +86,18 @@ class ActuatorUncertainty:
         -------
         ActuatorUncertainty
         """
-        from .identify import uncertainty_from_fits
-
-        return uncertainty_from_fits(fits, nominal, inflate=inflate)
+        fl = fit_list(fits)
+        nominal = nominal_from_fits(fl) if nominal is None else nominal
+        if not isinstance(nominal, ProofMassActuator):
+            raise TypeError(f"nominal must be a ProofMassActuator, got {type(nominal).__name__}")
+        inflate = v.in_range("inflate", inflate, 1.0, math.inf)
+        ke = inflate * max(max(f.intervals["stiffness"][1] - nominal.stiffness,
+                               nominal.stiffness - f.intervals["stiffness"][0]) for f in fl)
+        ce = inflate * max(max(f.intervals["damping"][1] - nominal.damping,
+                               nominal.damping - f.intervals["damping"][0]) for f in fl)
+        unc = cls(max(ke, 0.0), max(ce, 0.0))
+        unc.validate_for(nominal)
+        return unc
 
     def validate_for(self, actuator: ProofMassActuator) -> None:
         """Raise ParameterError if some actuator in the box has k_0m <= 0 or c_0m < 0."""
@@ -208,8 +220,6 @@ def perturbed_tf(
 
 def vco_state_space_u_to_av(actuator, vs) -> ct.StateSpace:
     """u -> a_v channel of :func:`~hinf_casadi.models.vco_state_space` (private helper)."""
-    from .models import vco_state_space
-
     G = vco_state_space(actuator, vs)
     return G[4, 1]
 
@@ -233,8 +243,6 @@ def weight_state_space(
     coordinates of eqs (6)-(8) instead of a companion form with coefficients
     spanning 20 decades.
     """
-    from .models import vco_state_space
-
     G = vco_state_space(actuator, vs)
     A = np.asarray(G.A)
     B = np.asarray(G.B)[:, 1:2]
@@ -243,3 +251,44 @@ def weight_state_space(
     D = np.zeros((2, 1))
     return ct.ss(A, B, C, D, inputs=["y'"], outputs=["z_e1", "z_e2"],
                  states=["e_x_v", "e_x_0", "e_xd_v", "e_xd_0"], name="W")
+
+
+def fit_list(fits) -> list:
+    """One fit or a sequence of fits as a non-empty list (fits: objects with the
+    ``parameters`` and ``intervals`` dicts of :class:`hinf_casadi.identify.ActuatorFit`)."""
+    out = [fits] if hasattr(fits, "intervals") else list(fits)
+    if not out:
+        raise ParameterError("fits is empty; allowed: one ActuatorFit or a sequence of them")
+    for i, f in enumerate(out):
+        if not (hasattr(f, "intervals") and hasattr(f, "parameters")):
+            raise TypeError(f"fits[{i}] must be an ActuatorFit, got {type(f).__name__}")
+    return out
+
+
+def nominal_from_fits(fits) -> ProofMassActuator:
+    """Nominal actuator of fits: mid-range of the union of their k and c intervals.
+
+    The mass is the mean of the fitted masses (eq (10) has no mass error; a warning is
+    issued when the fits' mass intervals do not overlap).
+
+    Parameters
+    ----------
+    fits : ActuatorFit or sequence of ActuatorFit
+
+    Returns
+    -------
+    ProofMassActuator
+    """
+    fl = fit_list(fits)
+    lo_m = max(f.intervals["mass"][0] for f in fl)
+    hi_m = min(f.intervals["mass"][1] for f in fl)
+    if lo_m > hi_m:
+        masses = ", ".join(f"{f.parameters['mass']:.4g} kg" for f in fl)
+        warn(f"the fits' proof-mass intervals do not overlap ({masses}); eq (10) has no mass "
+             "error, the nominal uses their mean")
+    m = float(np.mean([f.parameters["mass"] for f in fl]))
+    k_lo = min(f.intervals["stiffness"][0] for f in fl)
+    k_hi = max(f.intervals["stiffness"][1] for f in fl)
+    c_lo = min(f.intervals["damping"][0] for f in fl)
+    c_hi = max(f.intervals["damping"][1] for f in fl)
+    return ProofMassActuator(m, 0.5 * (k_lo + k_hi), 0.5 * (c_lo + c_hi))

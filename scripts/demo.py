@@ -124,14 +124,16 @@ def main(argv=None) -> int:
             designs[f"order{k}"] = hc.synthesize(plant, order=k, seed=args.seed)
         rows, failed = [], False
         for tag, d in designs.items():
-            rep = hc.robustness(d.controller, act, unc, structure=sdof, grid=(41, 41))
+            rep = hc.robustness(
+                d.controller, actuator=act, uncertainty=unc, structure=sdof, grid=(41, 41)
+            )
             path = hc.save_design(out / f"controller2_{tag}.h5", d, robustness=rep,
                                   overwrite=True)
             poles = np.linalg.eigvals(np.asarray(d.controller.A)) if d.order else np.zeros(0)
             fmax = float(np.max(np.abs(poles), initial=0.0)) / (2 * np.pi)  # Hz, 0 for a gain
             rows.append((tag, d, rep, fmax, path))
             failed |= not (d.success and rep.certified) or bool(d.warnings)
-            hc.save_figure(hc.plot_robustness(rep), out / f"robustness_{tag}")
+            hc.plotting.save_figure(hc.plotting.plot_robustness(rep), out / f"robustness_{tag}")
     gstar = designs["full"].gamma
     model = rows[0][2].model  # every report is on the SDOF object
 
@@ -158,10 +160,10 @@ def main(argv=None) -> int:
         if not any(n in msg for n in notes):
             print(f"{PROG}: warning: {msg}", file=sys.stderr)
 
-    hc.save_figure(hc.plot_transmissibility(act, vs), out / "fig3_transmissibility")
+    hc.plotting.save_figure(hc.paper.plot_transmissibility(act, vs), out / "fig3_transmissibility")
     ctrls = {f"Controller 2 ({tag})": d.controller for tag, d in designs.items()}
-    hc.save_figure(hc.plot_fig6(ctrls, act, sdof), out / "fig6_frf")
-    hc.save_figure(hc.plot_controller_bode(ctrls), out / "controller_bode")
+    hc.plotting.save_figure(hc.paper.plot_fig6(ctrls, act, sdof), out / "fig6_frf")
+    hc.plotting.save_figure(hc.plotting.plot_controller_bode(ctrls), out / "controller_bode")
     print(f"\nwrote {len(rows)} archives and plots to {out}/ "
           f"in {time.perf_counter() - t_start:.1f} s")
     return 1 if failed else 0

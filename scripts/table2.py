@@ -30,21 +30,25 @@ BAND = (50.0, 1000.0)
 
 
 def _design_eps(g1, eps):
-    gr = hc.regularize(g1, eps)
+    gr = hc.synthesis.regularize(g1, eps)
     try:
-        return hc.riccati_synthesis(gr)
+        return hc.synthesis.riccati_synthesis(gr)
     except SynthesisError:
-        return hc.lmi_synthesis(gr)
+        return hc.synthesis.lmi_synthesis(gr)
 
 
 def _row(name, d, st, act):
     cells = []
     for erk, erc in ERRORS:
-        r = hc.peak_reduction(st, act.with_errors(erk, erc), d.controller, band=BAND)
+        r = hc.peak_reduction(
+            d.controller, structure=st, actuator=act.with_errors(erk, erc), band=BAND
+        )
         cells.append(r)
     # certificate over the whole +-50 % box on the actual SDOF object
     unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-    cert = hc.robustness(d.controller, act, unc, structure=st, grid=(11, 11), refine=False)
+    cert = hc.robustness(
+        d.controller, actuator=act, uncertainty=unc, structure=st, grid=(11, 11), refine=False
+    )
     return name, d, cells, cert
 
 
@@ -67,17 +71,20 @@ def main(argv=None) -> None:
     g2 = hc.generalized_plant(act, vs, hc.ActuatorUncertainty.fraction(act, 0.5, 0.5))
     g1 = hc.generalized_plant(act, vs)
 
-    c2 = hc.riccati_synthesis(g2)
-    c2_lmi = hc.lmi_synthesis(g2)
-    c1 = hc.lmi_synthesis(g1)
+    c2 = hc.synthesis.riccati_synthesis(g2)
+    c2_lmi = hc.synthesis.lmi_synthesis(g2)
+    c1 = hc.synthesis.lmi_synthesis(g1)
     rows = [_row("Controller 2 (Riccati, central)", c2, st, act),
             _row("Controller 2 (LMI, max-t)", c2_lmi, st, act),
             _row("Controller 1 (LMI, singular)", c1, st, act)]
     for eps in (1.0, 0.1, 0.01, 0.001):
         rows.append(_row(f"Controller 1 (eps = {eps:g})", _design_eps(g1, eps), st, act))
 
-    print(f"open-loop peak of the SDOF object in {BAND} Hz: "
-          f"{hc.peak_reduction(st, act, c2.controller, band=BAND).peak_frequency_hz:.2f} Hz")
+    print(
+        f"open-loop peak of the SDOF object in {BAND} Hz: "
+        f"{hc.peak_reduction(c2.controller, structure=st, actuator=act, band=BAND).peak_frequency_hz:.2f}"  # noqa: E501
+        " Hz"
+    )
     print()
     print("Table 2 (reduction at the 1st peak; paper: C1 -31.3 dB / unstable, "
           "C2 -31.6 dB / -31.3 dB)")
@@ -113,14 +120,14 @@ def main(argv=None) -> None:
     for tag, (erk, erc) in zip("ab", ERRORS, strict=True):
         a = act.with_errors(erk, erc)
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
-        ol = np.abs(frf(hc.open_loop(st, a), w)[:, 0, 0])
+        ol = np.abs(frf(hc.analysis.open_loop(st, a), w)[:, 0, 0])
         ax.semilogx(f, 20 * np.log10(ol), "b", label="without control")
         for d, lab, col in ((c1, "Controller 1 (LMI)", "r"),
                             (eps_c1, "Controller 1 (eps = 0.1)", "m"),
                             (c2, "Controller 2", "g")):
-            r = hc.peak_reduction(st, a, d.controller, band=BAND)
+            r = hc.peak_reduction(d.controller, structure=st, actuator=a, band=BAND)
             if r.stable:
-                cl = np.abs(frf(hc.closed_loop(st, a, d.controller), w)[:, 0, 0])
+                cl = np.abs(frf(hc.closed_loop(d.controller, structure=st, actuator=a), w)[:, 0, 0])
                 ax.semilogx(f, 20 * np.log10(cl), col, label=f"{lab}: {r.reduction_db:.1f} dB")
             else:
                 ax.plot([], [], col, label=f"{lab}: unstable")

@@ -30,7 +30,8 @@ import numpy as np
 
 import hinf_casadi as hc
 from hinf_casadi.lft import frf
-from hinf_casadi.plate import PAPER_TABLE3, TABLE3_CUTOFF_HZ, PlateStructure, table3_analog
+from hinf_casadi.paper.plate import PAPER_TABLE3, TABLE3_CUTOFF_HZ, table3_analog
+from hinf_casadi.structures import PlateStructure
 
 
 def _cutoff(text: str):
@@ -87,13 +88,15 @@ def main(argv=None) -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
     f = np.geomspace(20.0, 2000.0, 4000)
     w = 2 * np.pi * f
-    ol = np.abs(frf(hc.open_loop(plate, act), w)[:, 0, 0])
+    ol = np.abs(frf(hc.analysis.open_loop(plate, act), w)[:, 0, 0])
     for num, r in zip(range(8, 13), rows, strict=True):
         fig = Figure(figsize=(6.8, 4.2), layout="constrained")
         ax = fig.subplots()
         ax.semilogx(f, 20 * np.log10(ol), color=OPEN_LOOP_COLOR, label="without control")
         if r["stable"]:
-            cl = np.abs(frf(hc.closed_loop(plate, act, r["controller"]), w)[:, 0, 0])
+            cl = np.abs(
+                frf(hc.closed_loop(r["controller"], structure=plate, actuator=act), w)[:, 0, 0]
+            )
             ax.semilogx(f, 20 * np.log10(cl), color=design_color("Controller 2"),
                         label=f"with control: {r['peak1_db']:.1f} / {r['peak3_db']:.1f} dB")
         ax.set_xlabel("frequency [Hz]")

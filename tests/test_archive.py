@@ -20,9 +20,9 @@ import pytest
 from _designs import paper_design
 
 import hinf_casadi as hc
-from hinf_casadi.analysis import PaperFRF, paper_frf
+from hinf_casadi import _atomic as atomic
 from hinf_casadi.exceptions import ArchiveError
-from hinf_casadi.io import archive, atomic, h5codec
+from hinf_casadi.io import archive, h5codec
 from hinf_casadi.io.archive import (
     SCHEMA_VERSION,
     ArchiveExistsError,
@@ -31,6 +31,7 @@ from hinf_casadi.io.archive import (
     save_design,
 )
 from hinf_casadi.lft import frf
+from hinf_casadi.paper import PaperFRF, paper_frf
 from hinf_casadi.scaling import PlantScaling
 
 # ----------------------------------------------------------------------------- helpers
@@ -78,7 +79,7 @@ def same_ss(a: ct.StateSpace, b: ct.StateSpace, where="sys"):
 def design():
     """The paper's Controller 2 design, with extra settings of the kinds other paths store."""
     d = paper_design()
-    _, sc = hc.scale_plant(d.plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
+    _, sc = hc.scaling.scale_plant(d.plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
     return dataclasses.replace(d, settings={
         **d.settings,
         "plant_scaling": sc,
@@ -123,7 +124,7 @@ def test_round_trip_controller_frequency_response_and_certificate(design, saved)
 
 def test_scaled_plant_meta_round_trip(design, tmp_path):
     """GeneralizedPlant.meta['scaling'] (a PlantScaling of arrays) survives."""
-    gs, sc = hc.scale_plant(design.plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
+    gs, sc = hc.scaling.scale_plant(design.plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
     d = dataclasses.replace(design, plant=gs)
     save_design(tmp_path / "s.h5", d, frf=False)
     d2 = load_design(tmp_path / "s.h5")
@@ -265,7 +266,7 @@ def test_stored_frf_matches_lft_identity(design, saved):
         np.testing.assert_allclose(resp.open_loop[i, idx], gf, rtol=1e-9)
         np.testing.assert_allclose(resp.closed_loop[i, idx], expect, rtol=1e-6)
     # recomputing gives identical numbers
-    again = paper_frf(design.controller, design.plant.actuator)
+    again = paper_frf(design.controller, actuator=design.plant.actuator)
     np.testing.assert_array_equal(again.closed_loop, resp.closed_loop)
     np.testing.assert_array_equal(again.closed_loop_stable, resp.closed_loop_stable)
 
@@ -297,7 +298,7 @@ def test_robustness_report_round_trip(design, tmp_path, monkeypatch):
     monkeypatch.setattr(h5codec, "_REGISTERED", {})
     rep = _Report(np.linspace(-1, 1, 5), np.linspace(-1, 1, 3), np.full((5, 3), -2.5),
                   math.inf, (1.0, -1.0), True, "ok")
-    with pytest.raises(TypeError, match="allow-listed"):
+    with pytest.raises(TypeError, match="allowed: a report the archive stores"):
         save_design(tmp_path / "r.h5", design, robustness=rep)
     assert not (tmp_path / "r.h5").exists()
     h5codec.register_dataclass(_Report)
@@ -373,7 +374,8 @@ def test_save_rejects_non_design(tmp_path):
 
 _KILL_SCRIPT = textwrap.dedent("""
     import sys, time
-    from hinf_casadi.io import archive, atomic
+    from hinf_casadi import _atomic as atomic
+    from hinf_casadi.io import archive
     src, target, stage = sys.argv[1:4]
     d = archive.load_design(src)
     def hook(s, tmp):

@@ -1,4 +1,4 @@
-"""Smoke test of the benchmark (:mod:`hinf_casadi.benchmark`): ``--quick`` on a small plant.
+"""Smoke test of the benchmark (:mod:`hinf_casadi.paper.benchmark`): ``--quick`` on a small plant.
 
 Nothing is timed here: the benchmark runs once, through its thin wrapper
 ``benchmarks/full_vs_reduced.py``, on the 1-state textbook plant
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import hinf_casadi as hc
-from hinf_casadi import benchmark
+from hinf_casadi.paper import benchmark
 
 SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "full_vs_reduced.py"
 PLANT = "ncf_integrator"
@@ -107,7 +107,7 @@ def test_schema(run):
 
 def test_every_listed_controller_is_certified(run, bench):
     _, doc, _, _ = run
-    plant = hc.reference_plant(PLANT)
+    plant = hc.paper.reference_plant(PLANT)
     gstar = doc["gamma_star"]
     for e in _listed(doc):
         K = bench.controller_from_json(e)
@@ -123,7 +123,7 @@ def test_every_listed_controller_is_certified(run, bench):
 
 def test_gamma_star_and_truncation_invariants(run):
     _, doc, _, _ = run
-    ref = hc.REFERENCE_PLANTS[PLANT]
+    ref = hc.paper.REFERENCE_PLANTS[PLANT]
     gstar = doc["gamma_star"]
     # a certified norm cannot beat the known optimum; the full-order paths get close to it
     assert ref.gamma_opt * (1 - 1e-9) <= gstar <= ref.gamma_opt * (1 + 1e-3)

@@ -13,23 +13,17 @@ import numpy as np
 import pytest
 
 import hinf_casadi as hc
-from hinf_casadi.frd import (
-    FRDPeakReduction,
-    FRDRobustnessReport,
-    frd_closed_loop,
-    frd_open_loop,
-    frf_kind,
-    sample_frd,
-    validate_frd,
-)
+from hinf_casadi.analysis.measured import FRDPeakReduction, frd_closed_loop, frd_open_loop
 from hinf_casadi.lft import frf
+from hinf_casadi.robust.measured import FRDRobustnessReport
+from hinf_casadi.structures import frf_kind, sample_frd, validate_frd
 
 F = np.geomspace(1.0, 1e4, 600)
 
 
 @pytest.fixture(scope="module")
 def k2():
-    return hc.synthesize(hc.reference_plant("paper_controller2")).controller
+    return hc.synthesize(hc.paper.reference_plant("paper_controller2")).controller
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +52,10 @@ def _scaled(K, g):
 @pytest.mark.parametrize("which", ["sdof", "two_mode"])
 def test_margin_matches_state_space(which, k2, actuator, uncertainty, request):
     st = request.getfixturevalue(which)
-    ref = hc.robustness(k2, actuator, uncertainty, st, grid=3)
-    rep = hc.robustness(k2, actuator, uncertainty, sample_frd(st, F), grid=3)
+    ref = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=st, grid=3)
+    rep = hc.robustness(
+        k2, actuator=actuator, uncertainty=uncertainty, structure=sample_frd(st, F), grid=3
+    )
     assert isinstance(rep, FRDRobustnessReport)
     assert rep.nominal_stable and ref.nominal_stable
     # minima refined between the samples with the interpolated FRF (smooth near 28 Hz)
@@ -75,22 +71,26 @@ def test_margin_matches_state_space(which, k2, actuator, uncertainty, request):
 def test_nyquist_count_matches_eigenvalues(gain, unstable, k2, actuator, uncertainty, sdof,
                                            data):
     K = _scaled(k2, gain)
-    lam = np.linalg.eigvals(np.asarray(hc.closed_loop(sdof, actuator, K).A))
+    lam = np.linalg.eigvals(np.asarray(hc.closed_loop(K, structure=sdof, actuator=actuator).A))
     assert int(np.count_nonzero(lam.real > 0)) == unstable  # the premise of the case
-    rep = hc.robustness(K, actuator, uncertainty, data, grid=2)
+    rep = hc.robustness(K, actuator=actuator, uncertainty=uncertainty, structure=data, grid=2)
     assert rep.nyquist.resolved
     assert rep.nyquist.closed_loop_unstable == unstable
     assert rep.nominal_stable == (unstable == 0)
     if unstable:
         assert rep.margin == 0.0 and not rep.robust_on_data
-        red = hc.peak_reduction(data, actuator, K)
+        red = hc.peak_reduction(K, structure=data, actuator=actuator)
         assert not red.stable and math.isnan(red.reduction_db)
         assert "UNSTABLE by the Nyquist test (Z = 2)" in red.summary()
 
 
 def test_grid_maps_match_state_space(k2, actuator, uncertainty, sdof, data):
-    ref = hc.robustness(k2, actuator, uncertainty, sdof, grid=5, refine=False)
-    rep = hc.robustness(k2, actuator, uncertainty, data, grid=5, refine=False)
+    ref = hc.robustness(
+        k2, actuator=actuator, uncertainty=uncertainty, structure=sdof, grid=5, refine=False
+    )
+    rep = hc.robustness(
+        k2, actuator=actuator, uncertainty=uncertainty, structure=data, grid=5, refine=False
+    )
     assert np.array_equal(rep.stable, ref.stable)
     assert np.allclose(rep.delta_k, ref.delta_k) and np.allclose(rep.delta_c, ref.delta_c)
     # peaks located between the samples (0.67 % spacing, half-power width 1 %) by local
@@ -101,25 +101,25 @@ def test_grid_maps_match_state_space(k2, actuator, uncertainty, sdof, data):
 
 
 def test_predicted_closed_loop_at_box_points(k2, actuator, uncertainty, sdof, data):
-    rep = hc.robustness(k2, actuator, uncertainty, data, grid=2)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=data, grid=2)
     w = 2 * np.pi * F
     for dk, dc in ((0.0, 0.0), (1.0, -1.0), (-0.7, 0.4)):
         act = uncertainty.actual(actuator, dk, dc)
-        ref_cl = frf(hc.closed_loop(sdof, act, k2), w)[:, 0, 0]
-        ref_ol = frf(hc.open_loop(sdof, act), w)[:, 0, 0]
+        ref_cl = frf(hc.closed_loop(k2, structure=sdof, actuator=act), w)[:, 0, 0]
+        ref_ol = frf(hc.analysis.open_loop(sdof, act), w)[:, 0, 0]
         got_cl = np.asarray(rep.closed_loop(dk, dc).frdata)[0, 0]
         got_ol = np.asarray(rep.open_loop(dk, dc).frdata)[0, 0]
         assert np.max(np.abs(got_cl / ref_cl - 1)) < 1e-8
         assert np.max(np.abs(got_ol / ref_ol - 1)) < 1e-8
-    direct = np.asarray(frd_closed_loop(data, actuator, k2).frdata)[0, 0]
+    direct = np.asarray(frd_closed_loop(k2, structure=data, actuator=actuator).frdata)[0, 0]
     assert np.allclose(direct, np.asarray(rep.closed_loop().frdata)[0, 0], rtol=1e-12)
     assert np.allclose(np.asarray(frd_open_loop(data, actuator).frdata)[0, 0],
                        np.asarray(rep.open_loop().frdata)[0, 0], rtol=1e-12)
 
 
 def test_peak_reduction_matches_state_space(k2, actuator, two_mode):
-    ref = hc.peak_reduction(two_mode, actuator, k2)
-    got = hc.peak_reduction(sample_frd(two_mode, F), actuator, k2)
+    ref = hc.peak_reduction(k2, structure=two_mode, actuator=actuator)
+    got = hc.peak_reduction(k2, structure=sample_frd(two_mode, F), actuator=actuator)
     assert isinstance(got, FRDPeakReduction) and got.data_based and got.stable
     assert len(got.resonances) == len(ref.resonances) == 2
     for a, b in zip(got.resonances, ref.resonances, strict=True):
@@ -134,16 +134,16 @@ def test_peak_reduction_matches_state_space(k2, actuator, two_mode):
 def test_one_uncertain_parameter(component, k2, actuator, sdof, data):
     unc = (hc.ActuatorUncertainty(0.5 * actuator.stiffness, 0.0) if component == "k" else
            hc.ActuatorUncertainty(0.0, 0.5 * actuator.damping))
-    ref = hc.robustness(k2, actuator, unc, sdof, grid=2)
-    rep = hc.robustness(k2, actuator, unc, data, grid=2)
+    ref = hc.robustness(k2, actuator=actuator, uncertainty=unc, structure=sdof, grid=2)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=unc, structure=data, grid=2)
     assert abs(rep.margin - ref.margin) <= 1e-6 * ref.margin
 
 
 def test_transfer_function_structure_is_accepted(k2, actuator, uncertainty, sdof):
     m, k, c = sdof.mass, sdof.stiffness, sdof.damping
     G = ct.tf([1.0, 0.0, 0.0], [m, c, k])
-    ref = hc.robustness(k2, actuator, uncertainty, sdof, grid=2)
-    rep = hc.robustness(k2, actuator, uncertainty, G, grid=2)
+    ref = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=sdof, grid=2)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=G, grid=2)
     assert abs(rep.margin - ref.margin) <= 1e-9 * ref.margin
     assert hc.actual_system(G, actuator).nstates == 4
 
@@ -153,25 +153,39 @@ def test_transfer_function_structure_is_accepted(k2, actuator, uncertainty, sdof
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_noisy_data_widen_the_report_not_crash(seed, k2, actuator, uncertainty, sdof):
-    ref = hc.robustness(k2, actuator, uncertainty, sdof, grid=2)
-    rep = hc.robustness(k2, actuator, uncertainty,
-                        sample_frd(sdof, np.geomspace(1, 1e4, 2000), noise=0.01, seed=seed),
-                        grid=2)
+    ref = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=sdof, grid=2)
+    rep = hc.robustness(
+        k2,
+        actuator=actuator,
+        uncertainty=uncertainty,
+        structure=sample_frd(sdof, np.geomspace(1, 1e4, 2000), noise=0.01, seed=seed),
+        grid=2,
+    )
     assert rep.nominal_stable and rep.nyquist.resolved
     assert abs(rep.margin / ref.margin - 1) < 0.05
 
 
 def test_data_starting_too_high_limit_the_margin(k2, actuator, uncertainty, sdof):
     """Controller 2 is not passive below ~22 Hz; data from 30 Hz miss its critical 28 Hz."""
-    ref = hc.robustness(k2, actuator, uncertainty, sdof, grid=2)
-    rep = hc.robustness(k2, actuator, uncertainty, sample_frd(sdof, np.geomspace(30, 1e4, 500)),
-                        grid=2)
+    ref = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=sdof, grid=2)
+    rep = hc.robustness(
+        k2,
+        actuator=actuator,
+        uncertainty=uncertainty,
+        structure=sample_frd(sdof, np.geomspace(30, 1e4, 500)),
+        grid=2,
+    )
     assert rep.limited_by_coverage and "LIMITED by the data coverage" in rep.margin_method
     assert rep.margin == rep.coverage_margin < rep.margin_data
     assert 0 < rep.margin <= ref.margin  # a lower bound under the stated assumptions
     with pytest.warns(hc.HinfCasadiWarning, match="stability undetermined"):
-        rep = hc.robustness(k2, actuator, uncertainty,
-                            sample_frd(sdof, np.geomspace(50, 1e4, 500)), grid=2)
+        rep = hc.robustness(
+            k2,
+            actuator=actuator,
+            uncertainty=uncertainty,
+            structure=sample_frd(sdof, np.geomspace(50, 1e4, 500)),
+            grid=2,
+        )
     assert math.isnan(rep.margin) and not rep.nominal_stable and not rep.robust_on_data
     assert "undetermined" in rep.summary()
 
@@ -212,9 +226,9 @@ def test_wrong_units_are_named(power, name, k2, actuator, uncertainty, data):
     """A receptance (or mobility) passed as a structure is rejected, data and model alike."""
     h = np.asarray(data.frdata)[0, 0] / (2j * np.pi * F) ** power
     with pytest.raises(hc.ParameterError, match=f"looks like a {name}"):
-        hc.robustness(k2, actuator, uncertainty, _frd(h, F))
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=_frd(h, F))
     with pytest.raises(hc.ParameterError, match=f"looks like a {name}"):
-        hc.peak_reduction(_frd(h, F), actuator, k2)
+        hc.peak_reduction(k2, structure=_frd(h, F), actuator=actuator)
     sdof = hc.SDOFStructure.paper()
     num = {2: [1.0], 1: [1.0, 0.0]}[power]
     G = ct.tf(num, [sdof.mass, sdof.damping, sdof.stiffness])
@@ -222,7 +236,7 @@ def test_wrong_units_are_named(power, name, k2, actuator, uncertainty, data):
     with pytest.raises(hc.ParameterError, match=f"looks like a {name}"):
         hc.actual_system(G, actuator)
     with pytest.raises(hc.ParameterError, match=f"looks like a {name}"):
-        hc.robustness(k2, actuator, uncertainty, G, grid=2)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=G, grid=2)
 
 
 def test_free_structure_accelerance_is_accepted(actuator):
@@ -237,18 +251,22 @@ def test_free_structure_accelerance_is_accepted(actuator):
 
 
 def test_frd_cannot_make_a_state_space_loop(actuator, data):
-    with pytest.raises(hc.ParameterError, match="frequency-response data"):
+    with pytest.raises(hc.ParameterError, match="measured data have no state space"):
         hc.actual_system(data, actuator)
 
 
 def test_band_outside_data_and_bad_box(k2, actuator, uncertainty, data):
     with pytest.raises(hc.ParameterError, match="band"):
-        hc.robustness(k2, actuator, uncertainty, sample_frd(hc.SDOFStructure.paper(),
-                                                            np.geomspace(1, 40, 50)))
+        hc.robustness(
+            k2,
+            actuator=actuator,
+            uncertainty=uncertainty,
+            structure=sample_frd(hc.SDOFStructure.paper(), np.geomspace(1, 40, 50)),
+        )
     with pytest.raises(hc.ParameterError, match="c_0m <= 0"):
-        hc.robustness(k2, actuator, uncertainty, data, box=2.0)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=data, box=2.0)
     with pytest.raises(hc.ParameterError, match="grid"):
-        hc.robustness(k2, actuator, uncertainty, data, grid=1)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=data, grid=1)
 
 
 def test_sample_frd_noise_is_seeded(sdof):
@@ -263,6 +281,8 @@ def test_sample_frd_noise_is_seeded(sdof):
 
 
 def test_report_plot_has_units(k2, actuator, uncertainty, data):
-    fig = hc.robustness(k2, actuator, uncertainty, data, grid=2).plot()
+    fig = hc.robustness(
+        k2, actuator=actuator, uncertainty=uncertainty, structure=data, grid=2
+    ).plot()
     ax = fig.axes[0]
     assert "[Hz]" in ax.get_xlabel() and "[1]" in ax.get_ylabel()

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import hinf_casadi as hc
-from hinf_casadi.frd import sample_frd
 from hinf_casadi.io.frf_files import (
     load_structure,
     read_frf_csv,
@@ -21,6 +20,7 @@ from hinf_casadi.io.frf_files import (
     write_frf_csv,
     write_uff58,
 )
+from hinf_casadi.structures import sample_frd
 
 F = np.geomspace(1.0, 1e4, 200)
 
@@ -227,8 +227,8 @@ def test_h5_round_trip_and_load_structure(frd, tmp_path):
     assert back.name == "sdof" and np.array_equal(_h(back), _h(frd))
     for path in (p, write_frf_csv(tmp_path / "a.csv", frd), write_uff58(tmp_path / "a.uff", frd)):
         s = load_structure(path)
-        assert isinstance(s, ct.FrequencyResponseData)
-        assert np.max(np.abs(_h(s) / _h(frd) - 1)) < 1e-10
+        assert isinstance(s, hc.structures.MeasuredStructure) and not s.has_model
+        assert np.max(np.abs(_h(s.frd) / _h(frd) - 1)) < 1e-10
 
 
 def test_h5_state_space_structure(tmp_path):
@@ -241,7 +241,7 @@ def test_h5_state_space_structure(tmp_path):
     with h5py.File(path, "w") as fh:
         h5codec.write(fh, "structure", sys, "structure")
     got = load_structure(path)
-    assert isinstance(got, ct.StateSpace) and np.array_equal(got.A, sys.A)
+    assert got.has_model and np.array_equal(got.state_space().A, sys.A)
     rec = ct.ss(sys.A, sys.B, sys.C[:1] * 0 + np.eye(4)[:1], [[0.0]])  # output x_0: receptance
     with h5py.File(path, "w") as fh:
         h5codec.write(fh, "structure", rec, "structure")

@@ -54,12 +54,12 @@ def sdof():
 @pytest.fixture(scope="module")
 def d_full():
     """The full-order Controller 2 (8 states, a 42 kHz pole pair)."""
-    return hc.synthesize(hc.reference_plant("paper_controller2"))
+    return hc.synthesize(hc.paper.reference_plant("paper_controller2"))
 
 
 @pytest.fixture(scope="module")
 def d4():
-    return hc.synthesize(hc.reference_plant("paper_controller2"), order=4, seed=0)
+    return hc.synthesize(hc.paper.reference_plant("paper_controller2"), order=4, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +103,7 @@ def test_butterworth_realization_matches_scipy():
     b, a = ss.butter(4, 2 * np.pi * 2500.0, analog=True)
     _, ref = ss.freqs(b, a, worN=2 * np.pi * f)
     G = filt.state_space()
-    h = hc.frf(G, 2 * np.pi * f)[:, 0, 0]
+    h = hc.lft.frf(G, 2 * np.pi * f)[:, 0, 0]
     assert np.max(_rel(h, ref)) < 1e-10
     assert np.max(_rel(filt.frequency_response(f), ref)) < 1e-10
     assert abs(abs(filt.frequency_response([2500.0])[0]) - 2 ** -0.5) < 1e-12
@@ -272,7 +272,7 @@ def test_design_model_window(d4):
     assert hi.simulation.n_disagree == 0 and np.all(hi.simulation.verdict == "growing")
     with pytest.raises(CertificateError, match="unstable with the nominal actuator"):
         hi.to_c_header(os.devnull + "_never")
-    lo = implement(d4, 1400.0, quantize=None, n_rays=16)  # above 2 x its 644 Hz pole
+    lo = implement(d4, 1400.0, quantize=None, n_rays=16, band=(50.0, 600.0))  # > 2 x 644 Hz
     assert lo.certified and lo.margin < lo.margin_continuous
     assert lo.simulation.n_disagree == 0 and np.all(lo.simulation.agree)
 
@@ -281,7 +281,7 @@ def test_prewarp_and_zoh(d4):
     Kc = dz.split_fast_modes(d4.controller, np.pi * FS, "residualize")[0]
     f0 = 1000.0
     Kd = dz.discretize(Kc, FS, "tustin", f0)
-    kc = hc.frf(Kc, [2 * np.pi * f0])[0, 0, 0]
+    kc = hc.lft.frf(Kc, [2 * np.pi * f0])[0, 0, 0]
     assert abs(dz.discrete_frf(Kd, [f0])[0] - kc) < 1e-10 * abs(kc)
     Kz = dz.discretize(Kc, FS, "zoh", None)
     ref = ct.c2d(Kc, 1 / FS, "zoh")
@@ -291,14 +291,14 @@ def test_prewarp_and_zoh(d4):
 
 def test_given_state_space_structure(d4):
     """A 2-DOF chain (force -> acceleration at the actuator point) as the structure."""
-    chain = hc.random_chain_structures(2, seed=1)[1]
+    chain = hc.structures.random_chain_structures(2, seed=1)[1]
     impl = implement(d4, FS, structure=chain, quantize=None, n_rays=16)
     assert impl.model.startswith("given structure")
     assert impl.margin_continuous == pytest.approx(
         hc.robustness(d4, structure=chain, grid=3).margin, rel=1e-6)
     assert impl.certified and impl.margin < impl.margin_continuous
     assert impl.simulation.n_disagree == 0 and np.all(impl.simulation.agree)
-    assert impl.reduction_structure is chain and impl.reduction_db < -10
+    assert impl.reduction_structure == hc.as_structure(chain) and impl.reduction_db < -10
 
 
 def test_filter_position_does_not_change_the_certificate(d4, sdof):
@@ -322,7 +322,7 @@ def test_no_filter_feedthrough_loop_agrees_with_simulation(weak, actuator_, unce
 
 
 def test_continuous_reduction_is_peak_reduction(impl4, d4, sdof, actuator_):
-    ref = hc.peak_reduction(sdof, actuator_, d4.controller)
+    ref = hc.peak_reduction(d4.controller, structure=sdof, actuator=actuator_)
     assert impl4.peak_frequency_hz == pytest.approx(ref.peak_frequency_hz, rel=1e-7)
     assert impl4.reduction_continuous_db == pytest.approx(ref.reduction_db, abs=1e-6)
     assert abs(impl4.reduction_loss_db) < 0.5

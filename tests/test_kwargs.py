@@ -15,7 +15,7 @@ import hinf_casadi as hc
 
 
 def _regular_plant():
-    return hc.reference_plant("ncf_unstable")
+    return hc.paper.reference_plant("ncf_unstable")
 
 
 #: public function name -> [(call with one bogus keyword added, what the error must say)]

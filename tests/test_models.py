@@ -45,7 +45,7 @@ def test_constructor_validation(factory, match):
 
 def test_virtual_structure_must_be_light_and_stiff(actuator):
     with pytest.raises(hc.ParameterError, match=r"virtual structure mass = 0.1 kg; allowed range"):
-        hc.vco_state_space(actuator, hc.VirtualStructure(0.1, 7e5))
+        hc.models.vco_state_space(actuator, hc.VirtualStructure(0.1, 7e5))
     with pytest.raises(hc.ParameterError, match=r"virtual structure stiffness = 5000.0 N/m"):
         hc.valid_band(actuator, hc.VirtualStructure(1e-5, 5e3))
 
@@ -57,7 +57,7 @@ def _den(actuator, vs):
 
 
 def test_vco_poles_are_roots_of_eq12_denominator(actuator, vs):
-    G = hc.vco_state_space(actuator, vs)
+    G = hc.models.vco_state_space(actuator, vs)
     assert G.input_labels == ["w", "u"]
     assert G.state_labels == ["x_v", "x_0", "xd_v", "xd_0"]
     poles = np.sort_complex(np.linalg.eigvals(G.A))
@@ -67,7 +67,7 @@ def test_vco_poles_are_roots_of_eq12_denominator(actuator, vs):
 
 def test_vco_equations_of_motion(actuator, vs, rng):
     """Residual of eqs (1)-(2) for a random state and input is zero."""
-    G = hc.vco_state_space(actuator, vs)
+    G = hc.models.vco_state_space(actuator, vs)
     m0, k0, c0 = actuator.mass, actuator.stiffness, actuator.damping
     mv, kv, cv = vs.mass, vs.stiffness, vs.damping
     for _ in range(5):
@@ -87,19 +87,19 @@ def test_vco_equations_of_motion(actuator, vs, rng):
 
 def test_transmissibility_matches_state_space(actuator, vs):
     """Eq (3) equals (c_v s + k_v) * (X_v / W) from eqs (6)-(8)."""
-    T = hc.transmissibility(actuator, vs)
-    G = hc.vco_state_space(actuator, vs)[0, 0]  # w -> x_v
+    T = hc.models.transmissibility(actuator, vs)
+    G = hc.models.vco_state_space(actuator, vs)[0, 0]  # w -> x_v
     w = TWO_PI * np.logspace(0, 5, 41)
-    Tg = hc.frf(G, w)[:, 0, 0] * (vs.stiffness + 1j * w * vs.damping)
+    Tg = hc.lft.frf(G, w)[:, 0, 0] * (vs.stiffness + 1j * w * vs.damping)
     Tt = np.array([complex(T(1j * wi)) for wi in w])
     np.testing.assert_allclose(Tt, Tg, rtol=1e-6)
 
 
 def test_transmissibility_is_one_in_control_band(actuator, vs):
     """Eq (4): T_xv x1 ~ 1 in the 50-1000 Hz control band (gain within 1 %, phase within 1 deg)."""
-    G = hc.vco_state_space(actuator, vs)[0, 0]
+    G = hc.models.vco_state_space(actuator, vs)[0, 0]
     w = TWO_PI * np.logspace(np.log10(50), 3, 30)
-    T = hc.frf(G, w)[:, 0, 0] * vs.stiffness
+    T = hc.lft.frf(G, w)[:, 0, 0] * vs.stiffness
     assert np.max(np.abs(np.abs(T) - 1)) < 0.01
     assert np.max(np.abs(np.angle(T, deg=True))) < 1.0
 
@@ -120,13 +120,13 @@ def test_valid_band_roots_of_eq9(actuator, vs):
 
 
 def test_check_design_condition(actuator, vs):
-    hc.check_design_condition(actuator, vs, 50.0, 1000.0)
+    hc.models.check_design_condition(actuator, vs, 50.0, 1000.0)
     with pytest.raises(hc.ParameterError, match=r"lower edge f_low = 10 Hz violates eq \(9\)"):
-        hc.check_design_condition(actuator, vs, 10.0, 1000.0)
+        hc.models.check_design_condition(actuator, vs, 10.0, 1000.0)
     with pytest.raises(hc.ParameterError, match=r"upper edge f_high = 50000 Hz .* above"):
-        hc.check_design_condition(actuator, vs, 50.0, 5e4)
+        hc.models.check_design_condition(actuator, vs, 50.0, 5e4)
     with pytest.raises(hc.ParameterError, match="f_high = 40.0 Hz must be greater"):
-        hc.check_design_condition(actuator, vs, 50.0, 40.0)
+        hc.models.check_design_condition(actuator, vs, 50.0, 40.0)
 
 
 def test_propose_virtual_structure(actuator):
@@ -142,7 +142,7 @@ def test_sdof_open_loop_peak(actuator):
     """The paper's SDOF object with the actuator attached peaks near 146 Hz (Fig. 6)."""
     G = hc.actual_system(hc.SDOFStructure.paper(), actuator)[0, 0]
     f = np.linspace(100, 200, 20001)
-    mag = np.abs(hc.frf(G, TWO_PI * f)[:, 0, 0])
+    mag = np.abs(hc.lft.frf(G, TWO_PI * f)[:, 0, 0])
     assert 145.0 <= f[np.argmax(mag)] <= 146.5
 
 
@@ -152,7 +152,7 @@ def test_actual_system_general_structure_matches_sdof(actuator, rng):
     G1 = hc.actual_system(s, actuator)
     G2 = hc.actual_system(s.state_space(), actuator)
     w = TWO_PI * rng.uniform(1, 5000, 20)
-    np.testing.assert_allclose(hc.frf(G1, w), hc.frf(G2, w), rtol=1e-9)
+    np.testing.assert_allclose(hc.lft.frf(G1, w), hc.lft.frf(G2, w), rtol=1e-9)
     # a 2-mode structure in modal form: residues give a force -> acceleration model
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.diag([1e6, 4e6]), -np.diag([5.0, 9.0])]])
     B = np.array([[0], [0], [1.0], [0.5]])
@@ -176,14 +176,14 @@ def test_actual_system_physics(actuator):
         M = np.array([[m0 * jw**2 + za, -za], [-za, m1 * jw**2 + c1 * jw + k1 + za]])
         x_u = np.linalg.solve(M, [1.0, -1.0])
         x_f = np.linalg.solve(M, [0.0, 1.0])
-        H = hc.frf(G, TWO_PI * f)[0, 0]
+        H = hc.lft.frf(G, TWO_PI * f)[0, 0]
         np.testing.assert_allclose(H, [jw**2 * x_f[1], jw**2 * x_u[1]], rtol=1e-9)
 
 
 def test_actual_system_bad_input(actuator):
     with pytest.raises(ValueError, match="1 input"):
         hc.actual_system(ct.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2))), actuator)
-    with pytest.raises(TypeError, match="structure must be"):
+    with pytest.raises(TypeError, match="structure is a str; allowed"):
         hc.actual_system("plate", actuator)
 
 

@@ -34,7 +34,7 @@ RTOL = 1e-6
 
 
 def _sigma(sys, w):
-    return np.linalg.svd(hc.frf(sys, w), compute_uv=False)[:, 0]
+    return np.linalg.svd(hc.lft.frf(sys, w), compute_uv=False)[:, 0]
 
 
 def _golden_max(fun, a, b, iters=64):
@@ -318,7 +318,7 @@ def test_hamiltonian_crossings_mimo_with_feedthrough(seed):
     w = np.abs(lam[np.abs(lam.real) <= 1e-8 * np.maximum(np.abs(lam), 1.0)].imag)
     assert w.size >= 2
     # at a crossing some singular value (not necessarily the largest) equals g
-    sv = np.linalg.svd(hc.frf(sys, w), compute_uv=False)
+    sv = np.linalg.svd(hc.lft.frf(sys, w), compute_uv=False)
     assert np.all(np.min(np.abs(sv - g), axis=1) <= 1e-7 * g)
 
 
@@ -407,7 +407,7 @@ def test_rtol_controls_the_bracket():
 @pytest.fixture(scope="module")
 def paper_loop(plant2):
     """Controller 2 plant, scaled, SB10AD (job=1) controller mapped back, closed loop."""
-    scaled, scaling = hc.scale_plant(plant2, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
+    scaled, scaling = hc.scaling.scale_plant(plant2, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
     S = scaled.system
     out = slycot.sb10ad(S.nstates, S.ninputs, S.noutputs, 1, 1, 1e5, np.asarray(S.A),
                         np.asarray(S.B), np.asarray(S.C), np.asarray(S.D), job=1)

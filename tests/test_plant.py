@@ -33,10 +33,10 @@ def test_channels_eq18(plant2, actuator, vs, uncertainty, rng):
     G = plant2.system
     # above 20 Hz: below it a_v (~1e-7) is lost to cancellation against D = -1e5
     w = TWO_PI * 10 ** rng.uniform(np.log10(20), 5, 12)
-    H = hc.frf(G, w)
-    P = hc.frf(vco_state_space_u_to_av(actuator, vs), w)[:, 0, 0]
-    Pw = hc.frf(hc.vco_state_space(actuator, vs)[4, 0], w)[:, 0, 0]
-    Wt = hc.frf(hc.uncertainty.weight_state_space(actuator, vs, uncertainty), w)[:, :, 0]
+    H = hc.lft.frf(G, w)
+    P = hc.lft.frf(vco_state_space_u_to_av(actuator, vs), w)[:, 0, 0]
+    Pw = hc.lft.frf(hc.models.vco_state_space(actuator, vs)[4, 0], w)[:, 0, 0]
+    Wt = hc.lft.frf(hc.uncertainty.weight_state_space(actuator, vs, uncertainty), w)[:, :, 0]
     iy = 4
     np.testing.assert_allclose(H[:, iy, 2], P, rtol=1e-6)
     np.testing.assert_allclose(H[:, iy, 1], Pw, rtol=1e-6)
@@ -61,7 +61,7 @@ def test_small_gain_loop_gives_perturbed_plant(plant2, actuator, vs, uncertainty
         loop = ct.ss(Acl, Bcl, Ccl, Dcl)
         true = vco_state_space_u_to_av(uncertainty.actual(actuator, dk, dc), vs)
         w = TWO_PI * 10 ** rng.uniform(np.log10(20), 5, 10)
-        np.testing.assert_allclose(hc.frf(loop, w), hc.frf(true, w), rtol=1e-6)
+        np.testing.assert_allclose(hc.lft.frf(loop, w), hc.lft.frf(true, w), rtol=1e-6)
 
 
 def test_controller1_plant_w_channel_double_zero(plant1):
@@ -104,6 +104,6 @@ def test_lower_lft_static_gain(plant1):
     cl = plant1.closed_loop(K)
     G = plant1.system
     w = TWO_PI * np.array([50.0, 500.0, 5e3])
-    H = hc.frf(G, w)
+    H = hc.lft.frf(G, w)
     ref = H[:, :2, :1] + H[:, :2, 1:2] * k / (1 - k * H[:, 2:3, 1:2]) * H[:, 2:3, :1]
-    np.testing.assert_allclose(hc.frf(cl, w), ref, rtol=1e-9)
+    np.testing.assert_allclose(hc.lft.frf(cl, w), ref, rtol=1e-9)

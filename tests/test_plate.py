@@ -1,4 +1,7 @@
-"""The plate twin of Section 5 (hinf_casadi.plate): Ritz model, modal system, calibration."""
+"""The plate twin of Section 5: Ritz model, modal system, calibration.
+
+Modules: hinf_casadi.structures.plate and hinf_casadi.paper.plate.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +13,9 @@ import pytest
 import scipy.linalg as sl
 
 import hinf_casadi as hc
-from hinf_casadi.frd import frf_kind
 from hinf_casadi.lft import frf
-from hinf_casadi.plate import PAPER_PLATE_PEAKS_HZ, PlateStructure, calibrate_plate
+from hinf_casadi.paper.plate import PAPER_PLATE_PEAKS_HZ, calibrate_plate
+from hinf_casadi.structures import PlateStructure, frf_kind
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +43,9 @@ def test_ritz_basis_is_converged(plate):
 def test_uncontrolled_peaks_are_the_papers(plate, actuator):
     """With the Table 1 actuator mounted (actual_system): 114 Hz and 257 Hz within 2 %."""
     zero = ct.ss([], [], [], [[0.0]])
-    res = hc.peak_reduction(plate, actuator, zero, band=(50.0, 1000.0)).resonances
+    res = hc.peak_reduction(
+        zero, structure=plate, actuator=actuator, band=(50.0, 1000.0)
+    ).resonances
     peaks = [r.frequency_hz for r in res]
     for target in PAPER_PLATE_PEAKS_HZ:
         nearest = min(peaks, key=lambda f, t=target: abs(f - t))
@@ -59,7 +64,7 @@ def test_calibration_recovers_the_stored_clamp(plate, actuator):
 
 def test_modal_system_equals_the_direct_ritz_response(plate):
     """All Ritz modes, no damping: the modal sum equals -w^2 N^T (K - w^2 M)^-1 N."""
-    from hinf_casadi.plate import _legendre_rows, _modes_cached
+    from hinf_casadi.structures.plate import _legendre_rows, _modes_cached
 
     p = replace(plate, damping_ratio=0.0, n_modes=plate.basis[0] * plate.basis[1])
     w_r, phi, V = _modes_cached(p)
@@ -88,11 +93,15 @@ def test_plate_is_a_passive_accelerance(plate):
 def test_plate_is_accepted_wherever_a_structure_is(actuator, uncertainty):
     plate = PlateStructure.paper(n_modes=4)
     K = ct.ss([[-1e3]], [[1.0]], [[-1e-2]], [[0.0]])  # a weak stable controller
-    a = hc.robustness(K, actuator, uncertainty, plate, grid=3, refine=False)
-    b = hc.robustness(K, actuator, uncertainty, plate.system, grid=3, refine=False)
+    a = hc.robustness(
+        K, actuator=actuator, uncertainty=uncertainty, structure=plate, grid=3, refine=False
+    )
+    b = hc.robustness(
+        K, actuator=actuator, uncertainty=uncertainty, structure=plate.system, grid=3, refine=False
+    )
     assert a.margin == b.margin and "paper plate twin" in a.model
     assert hc.actual_system(plate, actuator).nstates == 2 * plate.n_modes + 2
-    r = hc.peak_reduction(plate, actuator, K)
+    r = hc.peak_reduction(K, structure=plate, actuator=actuator)
     assert r.stable == bool(a.nominal_stable)
 
 

@@ -13,9 +13,10 @@ from _designs import paper_design
 from matplotlib.figure import Figure
 
 import hinf_casadi as hc
+from hinf_casadi import paper
 from hinf_casadi import plotting as P
-from hinf_casadi.analysis import paper_frf
 from hinf_casadi.lft import frf
+from hinf_casadi.paper import paper_frf
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,7 @@ def _line(ax, label):
 
 
 def test_fig3_band_and_unit_gain(actuator, vs, tmp_path):
-    fig = P.plot_transmissibility(actuator, vs)
+    fig = paper.plot_transmissibility(actuator, vs)
     assert isinstance(fig, Figure)
     ax_m, ax_p = fig.axes
     assert ax_m.get_xscale() == "log"
@@ -62,10 +63,10 @@ def test_fig3_band_and_unit_gain(actuator, vs, tmp_path):
 
 def test_fig6_curves_are_the_paper_frf(design, actuator, tmp_path):
     f = np.geomspace(50.0, 500.0, 400)
-    fig = P.plot_fig6({"Controller 2": design}, actuator, frequency_hz=f)
+    fig = paper.plot_fig6({"Controller 2": design}, actuator, frequency_hz=f)
     axes = fig.axes
     assert len(axes) == 2
-    ref = paper_frf(design.controller, actuator, frequency_hz=f)
+    ref = paper_frf(design.controller, actuator=actuator, frequency_hz=f)
     for i, ax in enumerate(axes):
         assert "Hz" in axes[-1].get_xlabel() and "dB" in ax.get_ylabel()
         cl = _line(ax, "Controller 2")
@@ -84,9 +85,9 @@ def test_fig6_curves_are_the_paper_frf(design, actuator, tmp_path):
 def test_fig6_unstable_loop_is_not_drawn(design, actuator):
     """A destabilizing controller is listed as unstable and has no curve."""
     K_bad = ct.ss([], [], [], [[10.0]])  # u = 10 a_1: the passive actuator loop goes unstable
-    frf = paper_frf(K_bad, actuator, frequency_hz=np.geomspace(50, 500, 50))
+    frf = paper_frf(K_bad, actuator=actuator, frequency_hz=np.geomspace(50, 500, 50))
     assert not frf.closed_loop_stable.any()
-    fig = P.plot_fig6({"Controller 2": design, "bad": K_bad}, actuator,
+    fig = paper.plot_fig6({"Controller 2": design, "bad": K_bad}, actuator,
                       frequency_hz=np.geomspace(50, 500, 50))
     for ax in fig.axes:
         bad = _line(ax, "bad: unstable")
@@ -128,7 +129,7 @@ def test_design_colors_are_stable_across_figures(design):
     """One colour per design in every figure: the Bode plot and Fig. 6 agree."""
     K = {"full order": design.controller, "gain": ct.ss([], [], [], [[1e-4]])}
     bode = P.plot_controller_bode(K)
-    fig6 = P.plot_fig6(K, frequency_hz=np.logspace(1, 3, 50))
+    fig6 = paper.plot_fig6(K, frequency_hz=np.logspace(1, 3, 50))
     for name in K:
         cb = _line(bode.axes[0], name).get_color()
         c6 = _line(fig6.axes[0], name).get_color()
@@ -147,11 +148,11 @@ def test_order_colors_are_discrete():
 
 def test_bad_inputs(design):
     with pytest.raises(ValueError, match="frequency_hz"):
-        P.plot_transmissibility(frequency_hz=[10.0, -1.0])
+        paper.plot_transmissibility(frequency_hz=[10.0, -1.0])
     with pytest.raises(TypeError, match="mapping"):
-        P.plot_fig6([design])
+        paper.plot_fig6([design])
     with pytest.raises(TypeError, match="StateSpace, control.TransferFunction or Design"):
-        P.plot_fig6({"x": 1.0})
+        paper.plot_fig6({"x": 1.0})
     with pytest.raises(ValueError, match="formats"):
         P.save_figure(Figure(), "x", formats=("svg",))
 
@@ -159,8 +160,8 @@ def test_bad_inputs(design):
 def test_headless_without_pyplot(tmp_path):
     """Figures are built and saved with no display and no backend configured."""
     code = (
-        "from hinf_casadi import plotting as P\n"
-        f"P.save_figure(P.plot_transmissibility(), {str(tmp_path / 'h')!r})\n"
+        "from hinf_casadi import paper, plotting as P\n"
+        f"P.save_figure(paper.plot_transmissibility(), {str(tmp_path / 'h')!r})\n"
         "import matplotlib\n"
         "assert not matplotlib.get_backend().lower().startswith(('qt', 'tk', 'gtk', 'wx'))\n"
     )

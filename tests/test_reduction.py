@@ -61,7 +61,7 @@ def _rel_frf_error(a, b, w=W):
 
 @pytest.fixture(scope="module")
 def paper_design():
-    plant = hc.reference_plant("paper_controller2")
+    plant = hc.paper.reference_plant("paper_controller2")
     return plant, hc.synthesize(plant)
 
 

@@ -11,7 +11,7 @@ from _designs import designed
 
 import hinf_casadi as hc
 from hinf_casadi.exceptions import ParameterError
-from hinf_casadi.reference import REFERENCE_PLANTS
+from hinf_casadi.paper import REFERENCE_PLANTS
 from hinf_casadi.scaling import scale_plant
 from hinf_casadi.synthesis.riccati import riccati_gamma_test
 
@@ -21,15 +21,15 @@ def test_reference_gamma(name):
     ref = REFERENCE_PLANTS[name]
     p = ref.plant()
     assert ref.source and ref.proven
-    assert hc.check_assumptions(p).regular == ref.regular
-    lmi = designed(hc.lmi_synthesis, p)
+    assert hc.synthesis.check_assumptions(p).regular == ref.regular
+    lmi = designed(hc.synthesis.lmi_synthesis, p)
     g_lmi = lmi.settings["gamma_lmi"]
     assert abs(g_lmi - ref.gamma_opt) <= max(ref.rtol, 1e-6) * ref.gamma_opt
     # certified controller: above the optimum, and close to it
     assert lmi.gamma >= ref.gamma_opt * (1 - max(ref.rtol, 1e-6))
     assert lmi.gamma <= ref.gamma_opt * (1 + 1e-3)
     if ref.regular:
-        ric = hc.riccati_synthesis(p)
+        ric = hc.synthesis.riccati_synthesis(p)
         b = ric.settings["bisection"]
         assert b["gamma_lo"] <= ref.gamma_opt * (1 + ref.rtol)
         assert b["gamma_hi"] >= ref.gamma_opt * (1 - ref.rtol)
@@ -67,4 +67,4 @@ def test_ncf_closed_form_from_riccati_solutions(a):
 
 def test_unknown_reference():
     with pytest.raises(ParameterError, match="allowed"):
-        hc.reference_plant("nope")
+        hc.paper.reference_plant("nope")

@@ -25,8 +25,12 @@ def test_rechecks_agree_with_the_certificates(d2):
     pas = hc.Passivity().check(d2, p)
     assert not pas.met and pas.value == 0.0 and pas.shortfall == pytest.approx(1.0)
     dmp = hc.AddedDamping((100.0, 1000.0), at_least=10.0).check(d2, p)
-    dense = hc.added_damping_bounds(d2, p.actuator, p.uncertainty,
-                                    np.geomspace(100.0, 1000.0, 4001))[1].min()
+    dense = hc.robust.added_damping_bounds(
+        d2,
+        actuator=p.actuator,
+        uncertainty=p.uncertainty,
+        frequency_hz=np.geomspace(100.0, 1000.0, 4001),
+    )[1].min()
     assert dmp.met and dmp.value <= dense + 1e-9 and dmp.value == pytest.approx(dense, rel=1e-4)
     mp = hc.MaxPoleFrequency(1000.0).check(d2, p)
     assert not mp.met and mp.value == pytest.approx(
@@ -55,7 +59,7 @@ def test_requirements_that_do_not_apply_are_rejected(d2):
         hc.AddedDamping((100.0, 1000.0)).validate(p2, "constraint")
     with pytest.raises(hc.ParameterError, match="only be a constraint"):
         hc.MaxPoleFrequency(500.0).validate(p2, "objective")
-    user = hc.reference_plant("ncf_unstable")
+    user = hc.paper.reference_plant("ncf_unstable")
     with pytest.raises(hc.ParameterError, match="carries none"):
         hc.RobustStability().validate(user, "constraint")
     with pytest.raises(hc.ParameterError, match="margin"):

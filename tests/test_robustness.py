@@ -52,7 +52,7 @@ def _direct_poles(K, act, unc, dk, dc, vs=None, structure=None):
     a = hc.ProofMassActuator(act.mass, act.stiffness + dk * unc.stiffness,
                              act.damping + dc * unc.damping)
     if structure is None:
-        G = hc.vco_state_space(a, vs)
+        G = hc.models.vco_state_space(a, vs)
         A, B, C, D = G.A, G.B, np.asarray(G.C)[4:5], np.asarray(G.D)[4:5]
     else:
         G = hc.actual_system(structure, a)
@@ -68,7 +68,7 @@ def _loop(K, act, unc, vs=None, structure=None, box=1.0):
     def model(dk, dc):
         a = rob._actuator_at(act, unc, dk, dc)
         if structure is None:
-            G = hc.vco_state_space(a, vs)
+            G = hc.models.vco_state_space(a, vs)
             return loop_arrays(G.A, G.B, np.asarray(G.C)[4:5], np.asarray(G.D)[4:5], Km)
         G = hc.actual_system(structure, a)
         return loop_arrays(G.A, G.B, G.C, G.D, Km)
@@ -184,7 +184,7 @@ def test_characteristic_polynomial_is_affine(with_structure, rng, k2, actuator, 
     def closed_A(dk, dc):
         a = rob._actuator_at(actuator, uncertainty, dk, dc)
         if st is None:
-            G = hc.vco_state_space(a, vs)
+            G = hc.models.vco_state_space(a, vs)
             A, B, C, D = G.A, G.B, np.asarray(G.C)[4:5], np.asarray(G.D)[4:5]
         else:
             G = hc.actual_system(st, a)
@@ -235,7 +235,7 @@ def test_margin_matches_brute_force(case, with_structure):
     """alpha* (zero exclusion) equals the first instability found along rays (eigenvalues)."""
     rng = np.random.default_rng(1000 * case + 7 * with_structure + 3)
     K, act, unc, vs, st, loop = _random_case(rng, with_structure)
-    rep = hc.robustness(K, act, unc, st, grid=5, vs=vs)
+    rep = hc.robustness(K, actuator=act, uncertainty=unc, structure=st, grid=5, vs=vs)
     assert rep.margin_exact
     tmax = min(2.5 * max(rep.margin, 0.05), 0.999 * act.stiffness / unc.stiffness)
     brute = _brute_margin(loop, tmax)
@@ -260,7 +260,7 @@ def test_margin_matches_brute_force_near_critical(seed, with_structure, k2, actu
     K = ct.ss(k2.A, k2.B, g * np.asarray(k2.C), g * np.asarray(k2.D))
     st = _random_structure(rng) if with_structure else None
     loop = _loop(K, actuator, uncertainty, vs=vs, structure=st)
-    rep = hc.robustness(K, actuator, uncertainty, st, grid=3, vs=vs)
+    rep = hc.robustness(K, actuator=actuator, uncertainty=uncertainty, structure=st, grid=3, vs=vs)
     if not loop.nominal_stable:
         assert rep.margin == 0.0
         return
@@ -277,7 +277,7 @@ def test_margin_one_parameter_box(which, k2, actuator, vs):
     else:
         unc = hc.ActuatorUncertainty(stiffness=0.0, damping=0.5 * actuator.damping)
         d = np.array([[0.0, 1.0], [0.0, -1.0]])
-    rep = hc.robustness(k2, actuator, unc, grid=3, vs=vs)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=unc, grid=3, vs=vs)
     assert rep.margin_exact
     loop = _loop(k2, actuator, unc, vs=vs)
     # rays beyond the physical range (k_0m < 0 past 2): the matrices stay well defined
@@ -289,8 +289,8 @@ def test_margin_one_parameter_box(which, k2, actuator, vs):
 
 def test_sanity_controllers_1_and_2(k1, k2, actuator, vs, uncertainty):
     """Table 2's qualitative claim for the whole box: C2 certified, C1 not."""
-    r2 = hc.robustness(k2, actuator, uncertainty, vs=vs, grid=5)
-    r1 = hc.robustness(k1, actuator, uncertainty, vs=vs, grid=5)
+    r2 = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=5)
+    r1 = hc.robustness(k1, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=5)
     assert r2.certified and r2.margin > 1.2
     assert not r1.certified and 0 < r1.margin < 0.5
     for r, K in ((r2, k2), (r1, k1)):
@@ -310,7 +310,7 @@ def test_sanity_controllers_1_and_2(k1, k2, actuator, vs, uncertainty):
 
 def test_unstable_controller_reported_with_confirming_grid_point(k1, actuator, vs, uncertainty):
     st = hc.SDOFStructure.paper()
-    rep = hc.robustness(k1, actuator, uncertainty, st, grid=(15, 13))
+    rep = hc.robustness(k1, actuator=actuator, uncertainty=uncertainty, structure=st, grid=(15, 13))
     assert rep.margin < 1 and not rep.certified
     assert rep.n_unstable > 0
     assert rep.worst_reduction_db == math.inf
@@ -328,7 +328,7 @@ def test_nominally_unstable_loop_has_zero_margin(actuator, vs, uncertainty):
     K = ct.ss([], [], [], [[-1e-4]])  # a large static gain destabilizes the design model
     loop = _loop(K, actuator, uncertainty, vs=vs)
     assert not loop.nominal_stable
-    rep = hc.robustness(K, actuator, uncertainty, vs=vs, grid=3)
+    rep = hc.robustness(K, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=3)
     assert rep.margin == 0.0 and not rep.nominal_stable and not rep.certified
     assert not rep.stable[1, 1]
 
@@ -339,7 +339,7 @@ def test_nominally_unstable_loop_has_zero_margin(actuator, vs, uncertainty):
 @pytest.mark.parametrize(("grid", "box"), [(2, 1.0), (3, 0.5), ((4, 7), 1.3)])
 def test_grid_contains_corners_and_matches_direct_eigenvalues(grid, box, k2, actuator, vs,
                                                               uncertainty):
-    rep = hc.robustness(k2, actuator, uncertainty, vs=vs, grid=grid, box=box)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=grid, box=box)
     nk, nc = (grid, grid) if isinstance(grid, int) else grid
     assert rep.stable.shape == rep.max_real_part.shape == rep.min_damping.shape == (nk, nc)
     assert rep.delta_k[0] == -box and rep.delta_k[-1] == box
@@ -360,11 +360,11 @@ def test_performance_map_matches_peak_reduction(k2, actuator, uncertainty):
     from hinf_casadi.analysis import peak_reduction
 
     st = hc.SDOFStructure.paper()
-    rep = hc.robustness(k2, actuator, uncertainty, st, grid=(9, 7))
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=st, grid=(9, 7))
     assert rep.reduction_db.shape == (9, 7)
     for i, j in ((4, 3), (0, 0), (8, 6), (2, 5), (7, 1)):
         a = uncertainty.actual(actuator, rep.delta_k[i], rep.delta_c[j])
-        pr = peak_reduction(st, a, k2, band=rep.band)
+        pr = peak_reduction(k2, structure=st, actuator=a, band=rep.band)
         assert pr.stable == rep.stable[i, j]
         assert rep.reduction_db[i, j] == pytest.approx(pr.reduction_db, abs=1e-6)
         assert rep.peak_frequency_hz[i, j] == pytest.approx(pr.peak_frequency_hz, rel=1e-6)
@@ -374,7 +374,7 @@ def test_performance_map_matches_peak_reduction(k2, actuator, uncertainty):
         vals = perf_direct(*_models(k2, actuator, uncertainty, st), rep.delta_k[i],
                                 rep.delta_c[j], band_rad)
         assert rep.peak_ratio_db[i, j] == pytest.approx(vals["ratio"], abs=1e-6)
-    nominal = peak_reduction(st, actuator, k2, band=rep.band)
+    nominal = peak_reduction(k2, structure=st, actuator=actuator, band=rep.band)
     assert rep.nominal_reduction_db == pytest.approx(nominal.reduction_db, abs=1e-6)
 
 
@@ -396,13 +396,17 @@ def test_worst_case_refines_grid_and_is_attained(k2, actuator, uncertainty):
     from hinf_casadi.analysis import peak_reduction
 
     st = hc.SDOFStructure.paper()
-    rep = hc.robustness(k2, actuator, uncertainty, st, grid=(6, 5))
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure=st, grid=(6, 5))
     assert rep.worst_reduction_db >= np.nanmax(rep.reduction_db) - 1e-12
     dk, dc = rep.worst_point
     assert abs(dk) <= rep.box and abs(dc) <= rep.box
-    pr = peak_reduction(st, uncertainty.actual(actuator, dk, dc), k2, band=rep.band)
+    pr = peak_reduction(
+        k2, structure=st, actuator=uncertainty.actual(actuator, dk, dc), band=rep.band
+    )
     assert rep.worst_reduction_db == pytest.approx(pr.reduction_db, abs=1e-6)
-    dense = hc.robustness(k2, actuator, uncertainty, st, grid=21, refine=False)
+    dense = hc.robustness(
+        k2, actuator=actuator, uncertainty=uncertainty, structure=st, grid=21, refine=False
+    )
     assert rep.worst_reduction_db >= np.nanmax(dense.reduction_db) - 1e-6
 
 
@@ -412,14 +416,16 @@ def test_design_supplies_models(k2, plant2):
                        order=k2.nstates, solver_status="sb10ad", iterations=None,
                        wall_time=0.0, seed=None, plant=plant2)
     a = hc.robustness(design, grid=3)
-    b = hc.robustness(k2, plant2.actuator, plant2.uncertainty, vs=plant2.vs, grid=3)
+    b = hc.robustness(
+        k2, actuator=plant2.actuator, uncertainty=plant2.uncertainty, vs=plant2.vs, grid=3
+    )
     assert a.margin == b.margin
     np.testing.assert_array_equal(a.max_real_part, b.max_real_part)
 
 
 def test_fallback_is_a_labelled_upper_bound(monkeypatch, k1, actuator, vs, uncertainty):
     """If the rank-one check fails the margin is a grid bound, never a certificate."""
-    exact = hc.robustness(k1, actuator, uncertainty, vs=vs, grid=9)
+    exact = hc.robustness(k1, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=9)
     real_build = rob.build_affine_loop
 
     def failing(model, box, check_points=None):
@@ -428,7 +434,7 @@ def test_fallback_is_a_labelled_upper_bound(monkeypatch, k1, actuator, vs, uncer
         return loop
 
     monkeypatch.setattr(rob, "build_affine_loop", failing)
-    rep = hc.robustness(k1, actuator, uncertainty, vs=vs, grid=9)
+    rep = hc.robustness(k1, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=9)
     assert not rep.margin_exact and not rep.certified
     assert "upper bound" in rep.margin_method
     np.testing.assert_array_equal(rep.stable, exact.stable)
@@ -438,7 +444,7 @@ def test_fallback_is_a_labelled_upper_bound(monkeypatch, k1, actuator, vs, uncer
 
 
 def test_report_is_frozen_and_read_only(k2, actuator, vs, uncertainty):
-    rep = hc.robustness(k2, actuator, uncertainty, vs=vs, grid=3)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=3)
     with pytest.raises(AttributeError):
         rep.margin = 2.0
     with pytest.raises(ValueError):
@@ -448,8 +454,8 @@ def test_report_is_frozen_and_read_only(k2, actuator, vs, uncertainty):
 
 
 def test_progress_bar_does_not_change_results(k2, actuator, vs, uncertainty, capsys):
-    a = hc.robustness(k2, actuator, uncertainty, vs=vs, grid=4, progress=True)
-    b = hc.robustness(k2, actuator, uncertainty, vs=vs, grid=4, progress=False)
+    a = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=4, progress=True)
+    b = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=4, progress=False)
     np.testing.assert_array_equal(a.max_real_part, b.max_real_part)
     assert a.margin == b.margin
     assert capsys.readouterr().err == ""  # not a TTY under pytest: tqdm stays silent
@@ -465,7 +471,13 @@ def test_plot_heat_map(tmp_path, k1, actuator, uncertainty):
     import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
 
-    rep = hc.robustness(k1, actuator, uncertainty, hc.SDOFStructure.paper(), grid=(21, 17))
+    rep = hc.robustness(
+        k1,
+        actuator=actuator,
+        uncertainty=uncertainty,
+        structure=hc.SDOFStructure.paper(),
+        grid=(21, 17),
+    )
     fig = rep.plot()
     assert isinstance(fig, Figure)
     ax = fig.axes[0]
@@ -482,7 +494,7 @@ def test_plot_heat_map(tmp_path, k1, actuator, uncertainty):
 
 
 def test_plot_rejects_reduction_for_design_model(k2, actuator, vs, uncertainty):
-    rep = hc.robustness(k2, actuator, uncertainty, vs=vs, grid=3)
+    rep = hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=3)
     with pytest.raises(hc.ParameterError, match="actual structure"):
         rep.plot(quantity="reduction")
     with pytest.raises(hc.ParameterError, match="quantity"):
@@ -495,42 +507,48 @@ def test_plot_rejects_reduction_for_design_model(k2, actuator, vs, uncertainty):
 def test_wrong_controller_io_size(actuator, vs, uncertainty):
     K = ct.ss([[-1.0]], [[1.0, 0.0]], [[1.0]], [[0.0, 0.0]])
     with pytest.raises(hc.ParameterError, match="2 input"):
-        hc.robustness(K, actuator, uncertainty, vs=vs)
+        hc.robustness(K, actuator=actuator, uncertainty=uncertainty, vs=vs)
     with pytest.raises(TypeError, match="controller"):
-        hc.robustness(np.eye(1), actuator, uncertainty, vs=vs)
+        hc.robustness(np.eye(1), actuator=actuator, uncertainty=uncertainty, vs=vs)
     Kd = ct.ss([[0.5]], [[1.0]], [[1e-6]], [[0.0]], dt=1e-4)
     with pytest.raises(hc.ParameterError, match="continuous"):
-        hc.robustness(Kd, actuator, uncertainty, vs=vs)
+        hc.robustness(Kd, actuator=actuator, uncertainty=uncertainty, vs=vs)
 
 
 def test_nonpositive_stiffness_inside_box(k2, actuator, vs, uncertainty):
     with pytest.raises(hc.ParameterError, match=r"k_0m .*<= 0"):
-        hc.robustness(k2, actuator, uncertainty, vs=vs, box=2.0)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, box=2.0)
     unc = hc.ActuatorUncertainty(stiffness=actuator.stiffness, damping=0.0)
     with pytest.raises(hc.ParameterError, match="k_e"):
-        hc.robustness(k2, actuator, unc, vs=vs)
+        hc.robustness(k2, actuator=actuator, uncertainty=unc, vs=vs)
     unc = hc.ActuatorUncertainty(stiffness=0.1 * actuator.stiffness,
                                  damping=0.8 * actuator.damping)
     with pytest.raises(hc.ParameterError, match="c_0m"):
-        hc.robustness(k2, actuator, unc, vs=vs, box=1.5)
+        hc.robustness(k2, actuator=actuator, uncertainty=unc, vs=vs, box=1.5)
 
 
 @pytest.mark.parametrize("grid", [0, (0, 5), (1, 5), (5, 1), (), "41", (3.0, 3), (True, 4)])
 def test_empty_or_bad_grid(grid, k2, actuator, vs, uncertainty):
     with pytest.raises(hc.ParameterError, match="grid"):
-        hc.robustness(k2, actuator, uncertainty, vs=vs, grid=grid)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, grid=grid)
 
 
 def test_missing_models_and_bad_band(k2, actuator, uncertainty, vs):
     with pytest.raises(hc.ParameterError, match="vs"):
-        hc.robustness(k2, actuator, uncertainty)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty)
     st = hc.SDOFStructure.paper()
     with pytest.raises(hc.ParameterError, match="band"):
-        hc.robustness(k2, actuator, uncertainty, st, band=(1000.0, 50.0))
+        hc.robustness(
+            k2, actuator=actuator, uncertainty=uncertainty, structure=st, band=(1000.0, 50.0)
+        )
     with pytest.raises(hc.ParameterError, match="box"):
-        hc.robustness(k2, actuator, uncertainty, vs=vs, box=0.0)
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, vs=vs, box=0.0)
     with pytest.raises(TypeError, match="structure"):
-        hc.robustness(k2, actuator, uncertainty, "sdof")
+        hc.robustness(k2, actuator=actuator, uncertainty=uncertainty, structure="sdof")
     with pytest.raises(hc.ParameterError, match="1 input"):
-        hc.robustness(k2, actuator, uncertainty, ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0]],
-                                                       [[0.0, 0.0]]))
+        hc.robustness(
+            k2,
+            actuator=actuator,
+            uncertainty=uncertainty,
+            structure=ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 0.0]]),
+        )

@@ -37,7 +37,7 @@ def test_norm_and_certify_agree_on_marginal_loops(zeta):
     sys_ = _pair(-zeta * w, w)
     poles = np.linalg.eigvals(np.asarray(sys_.A))
     verdict = is_stable(poles)
-    assert (hc.hinf_norm_certificate(sys_).stable) == verdict
+    assert (hc.norms.hinf_norm_certificate(sys_).stable) == verdict
     # a generalized plant whose closed loop with K = 0 is exactly this system
     A, B, C = (np.asarray(M) for M in (sys_.A, sys_.B, sys_.C))
     G = ct.ss(A, np.hstack([B, np.zeros((2, 1))]), np.vstack([C, np.zeros((1, 2))]),
@@ -64,7 +64,7 @@ def test_feedback_sign_one_liners_of_the_readme():
     w = 2 * np.pi * np.logspace(0, 5, 4000)
     ratio = np.abs(T(1j * w)).ravel().max() / np.abs(G[0, 0](1j * w)).ravel().max()
     assert 20 * np.log10(ratio) == pytest.approx(
-        hc.peak_reduction(sdof, act, d).peak_to_peak_db, abs=0.05)
+        hc.peak_reduction(d, structure=sdof, actuator=act).peak_to_peak_db, abs=0.05)
     # by signal names: works for a strictly proper K (no algebraic loop)
     Ks = ct.ss(K.A, K.B, K.C, 0 * K.D, inputs="a_1", outputs="u")
     Ti = ct.interconnect([G, Ks], inputs="f", outputs="a_1")

@@ -21,13 +21,13 @@ import pytest
 
 import hinf_casadi as hc
 from hinf_casadi.exceptions import ArchiveError
+from hinf_casadi.paper import reference_row
 from hinf_casadi.sweeps import (
     SweepCheck,
     SweepChecks,
     execute,
     load_sweep,
     pareto,
-    reference_row,
     spec,
     sweep,
     worker,
@@ -145,7 +145,7 @@ def test_requirement_axes_reach_synthesize():
     res = sweep({"max_pole_hz": [3000.0]}, base={"order": 1}, checks=(), progress=False)
     (r,) = res.rows
     assert r["status"] == "ok" and r["constraints"] == "MaxPoleFrequency(3000 Hz)"
-    plant = hc.reference_plant("paper_controller2")
+    plant = hc.paper.reference_plant("paper_controller2")
     d = hc.synthesize(plant, order=1, seed=r["seed"], constraints=[hc.MaxPoleFrequency(3000)])
     assert _bits(d.gamma) == _bits(r["gamma"])
     poles = np.linalg.eigvals(np.asarray(d.controller.A))
@@ -194,8 +194,10 @@ def test_default_checks_are_the_direct_calls():
     sd = hc.SDOFStructure.paper()
     d = hc.synthesize(hc.generalized_plant(act, hc.VirtualStructure.paper(), unc, R=2.8e4))
     with worker.single_blas_thread():       # as every point runs (see the next test)
-        pr = hc.peak_reduction(sd, act.with_errors(0.5, -0.5), d)
-        survey = hc.stability_survey(d, act, unc, hc.random_chain_structures(3, 5))
+        pr = hc.peak_reduction(d, structure=sd, actuator=act.with_errors(0.5, -0.5))
+        survey = hc.stability_survey(
+            d, actuator=act, uncertainty=unc, structures=hc.structures.random_chain_structures(3, 5)
+        )
         want = {
             "alpha_sdof": hc.robustness(d, structure=sd, grid=(3, 3), refine=False).margin,
             "alpha_design": hc.robustness(d, grid=3).margin,
@@ -527,7 +529,7 @@ def test_reference_row_is_controller2():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         r = reference_row(checks=("passivity",))
-    d = hc.synthesize(hc.reference_plant("paper_controller2"))
+    d = hc.synthesize(hc.paper.reference_plant("paper_controller2"))
     assert r["status"] == "ok" and r["order"] is None and r["design_order"] == 8
     assert (r["Q"], r["R"], r["uncertainty_stiffness"]) == (0.32, 1.4e4, 0.5)
     assert _bits(r["min_added_damping"]) == _bits(hc.passivity(d).min_added_damping())

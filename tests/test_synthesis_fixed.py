@@ -54,11 +54,11 @@ def test_sections_reproduce_a_random_controller(rng):
     D = rng.standard_normal((nu, ny))
     theta, om, be, st = theta_from_statespace(A, B, C, D, False)
     w = np.logspace(-2, 2, 25)
-    ref = hc.frf(ct.ss(A, B, C, D), w)
+    ref = hc.lft.frf(ct.ss(A, B, C, D), w)
     got = freq_response_grid(st, theta, om, be, w)
     np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
     Ak, Bk, Ck, Dk = realization(st, theta, om, be)
-    np.testing.assert_allclose(hc.frf(ct.ss(Ak, Bk, Ck, Dk), w), ref, rtol=1e-9,
+    np.testing.assert_allclose(hc.lft.frf(ct.ss(Ak, Bk, Ck, Dk), w), ref, rtol=1e-9,
                                atol=1e-9 * np.abs(ref).max())
 
 
@@ -85,7 +85,7 @@ def test_reaches_published_gamma(name, order):
     For a first-order plant the optimal normalized-coprime-factor controller
     is a static gain, so every order reaches gamma*.
     """
-    ref = hc.REFERENCE_PLANTS[name]
+    ref = hc.paper.REFERENCE_PLANTS[name]
     plant = ref.plant()
     d = fixed_order_synthesis(plant, order, seed=0)
     _check_design(d, plant, order)
@@ -95,7 +95,7 @@ def test_reaches_published_gamma(name, order):
 
 def test_paper_plant_order1_beats_balanced_truncation(plant2):
     """Controller 2 plant: order 1 below the best balanced truncation (1.0022 gamma*)."""
-    gopt = hc.REFERENCE_PLANTS["paper_controller2"].gamma_opt
+    gopt = hc.paper.REFERENCE_PLANTS["paper_controller2"].gamma_opt
     d = synthesize(plant2, order=1, seed=0)
     _check_design(d, plant2, 1)
     assert d.gamma <= 1.002 * gopt
@@ -205,7 +205,7 @@ def test_zero_controller_start_warns(monkeypatch):
 
     monkeypatch.setattr(search, "full_order_controllers", lambda *a, **k: FullOrder(
         [], math.nan, "SB10AD failed on the plant and its regularizations"))
-    ref = hc.REFERENCE_PLANTS["ncf_unstable"]
+    ref = hc.paper.REFERENCE_PLANTS["ncf_unstable"]
     plant = ref.plant()     # a fresh object: the per-plant cache keeps the failed setup to it
     with pytest.warns(hc.HinfCasadiWarning, match="only start is the zero controller"):
         d = fixed_order_synthesis(plant, 0, seed=0)
@@ -216,7 +216,7 @@ def test_zero_controller_start_warns(monkeypatch):
 
 def test_time_limit_cutting_the_search_warns():
     """A time_limit that stops the search before its planned starts is reported."""
-    plant = hc.reference_plant("ncf_unstable")
+    plant = hc.paper.reference_plant("ncf_unstable")
     with pytest.warns(hc.HinfCasadiWarning, match="time_limit"):
         d = fixed_order_synthesis(plant, 1, seed=0, exit_rtol=0.0, time_limit=1e-9)
     assert len(d.settings["starts"]) == 1
@@ -232,7 +232,7 @@ def test_stability_is_enforced_where_the_sampled_optimum_is_unstable():
     A dense scan shows sup_w sigma_max(T(j w)) is smallest (1.08) at an
     unstable gain; the stable optimum is k = -1 - sqrt(2) with gamma = 2.613.
     """
-    plant = hc.reference_plant("ncf_unstable")
+    plant = hc.paper.reference_plant("ncf_unstable")
     w = np.concatenate([[0.0], np.logspace(-3, 3, 600)])
     best = {}
     for k in np.linspace(-6, 6, 1201):
@@ -301,7 +301,7 @@ def test_strictly_proper_and_pole_bound_are_honoured(plant2):
 
 
 def test_same_seed_same_controller():
-    plant = hc.reference_plant("ncf_unstable")
+    plant = hc.paper.reference_plant("ncf_unstable")
     a = fixed_order_synthesis(plant, 1, seed=3, restarts=2, starts=1)
     b = fixed_order_synthesis(plant, 1, seed=3, restarts=2, starts=1)
     for M, N in zip(ct.ssdata(a.controller), ct.ssdata(b.controller), strict=True):
@@ -313,7 +313,7 @@ def test_same_seed_same_controller():
 
 
 def test_unknown_option_names_fail_loudly():
-    plant = hc.reference_plant("ncf_integrator")
+    plant = hc.paper.reference_plant("ncf_integrator")
     with pytest.raises(ValueError, match="bogus"):
         fixed_order_synthesis(plant, 1, bogus=1)
     with pytest.raises(ValueError, match="no_such_ipopt_option"):
@@ -325,7 +325,7 @@ def test_unknown_option_names_fail_loudly():
 
 
 def test_ipopt_is_silent(capfd):
-    plant = hc.reference_plant("ncf_integrator")
+    plant = hc.paper.reference_plant("ncf_integrator")
     fixed_order_synthesis(plant, 1, seed=0)
     out, err = capfd.readouterr()
     assert "Ipopt" not in out and "EXIT" not in out and "Ipopt" not in err
@@ -333,7 +333,7 @@ def test_ipopt_is_silent(capfd):
 
 def test_ipopt_status_reported_on_failure():
     """max_iter = 1 cannot converge: SynthesisError carries IPOPT's status."""
-    plant = hc.reference_plant("ncf_unstable")
+    plant = hc.paper.reference_plant("ncf_unstable")
     with pytest.raises(hc.SynthesisError) as exc:
         fixed_order_synthesis(plant, 1, seed=0, restarts=0, starts=1,
                               ipopt={"max_iter": 1})

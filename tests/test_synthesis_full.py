@@ -25,7 +25,7 @@ def paper():
 @pytest.fixture(scope="module")
 def c2(paper):
     _, g2 = paper
-    return hc.riccati_synthesis(g2), hc.lmi_synthesis(g2)
+    return hc.synthesis.riccati_synthesis(g2), hc.synthesis.lmi_synthesis(g2)
 
 
 def _random_regular(seed):
@@ -70,9 +70,9 @@ def test_controller2_riccati_and_lmi_agree(c2, paper):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_random_regular_plants_agree(seed):
     p = _random_regular(seed)
-    assert hc.check_assumptions(p).regular
-    ric = designed(hc.riccati_synthesis, p)
-    lmi = designed(hc.lmi_synthesis, p)
+    assert hc.synthesis.check_assumptions(p).regular
+    ric = designed(hc.synthesis.riccati_synthesis, p)
+    lmi = designed(hc.synthesis.lmi_synthesis, p)
     _check_design(ric, p)
     _check_design(lmi, p)
     assert abs(ric.gamma - lmi.gamma) <= 1e-3 * ric.gamma
@@ -103,8 +103,8 @@ def test_riccati_bracket_on_modes_damped_at_the_axis_tolerance():
     p = compleib_data().plant("EB4")
     assert axis_tol(np.asarray(p.system.A)) < 1e-2 * AXIS_TOL
     assert axis_tol(-np.eye(3)) == AXIS_TOL
-    ric = designed(hc.riccati_synthesis, p)
-    lmi = designed(hc.lmi_synthesis, p)
+    ric = designed(hc.synthesis.riccati_synthesis, p)
+    lmi = designed(hc.synthesis.lmi_synthesis, p)
     _check_design(ric, p)
     lo, hi = ric.settings["bisection"]["gamma_lo"], ric.settings["bisection"]["gamma_hi"]
     assert lo <= min(lmi.gamma, ric.gamma) * (1 + 1e-6)
@@ -114,7 +114,7 @@ def test_riccati_bracket_on_modes_damped_at_the_axis_tolerance():
 
 def test_controller1_singular_lmi(paper):
     g1, _ = paper
-    rep = hc.check_assumptions(g1)
+    rep = hc.synthesis.check_assumptions(g1)
     assert not rep.regular and rep.a1 and rep.a2
     assert len(rep.p21_jw_zeros) == 2 and all(abs(z) < 1e-6 for z in rep.p21_jw_zeros)
     d = designed(hc.synthesize, g1)  # auto -> LMI
@@ -134,8 +134,8 @@ def test_auto_picks_riccati_for_regular(paper):
 
 def test_regularized_controller1_converges(paper):
     g1, _ = paper
-    lmi = designed(hc.lmi_synthesis, g1)
-    d = hc.riccati_synthesis(hc.regularize(g1, 0.1))
+    lmi = designed(hc.synthesis.lmi_synthesis, g1)
+    d = hc.synthesis.riccati_synthesis(hc.synthesis.regularize(g1, 0.1))
     g_sing = hc.hinf_norm(g1.closed_loop(d.controller))[0]
     # the extra channel only adds: gamma(eps) >= singular infimum, and it is close
     assert d.gamma >= lmi.settings["gamma_lmi"] * (1 - 1e-6)
@@ -146,7 +146,7 @@ def test_regularized_controller1_converges(paper):
 def test_riccati_rejects_singular_plant(paper):
     g1, _ = paper
     with pytest.raises(AssumptionError, match="A4"):
-        hc.riccati_synthesis(g1)
+        hc.synthesis.riccati_synthesis(g1)
 
 
 def _plant(A, B, C, D, nmeas=1, ncon=1):
@@ -170,7 +170,7 @@ def test_d12_rank_deficient_raises_a2():
     C = np.array([[1.0], [1.0]])
     D = np.array([[0.0, 0.0], [1.0, 0.0]])  # D12 = 0
     with pytest.raises(AssumptionError, match="A2: D12"):
-        hc.riccati_synthesis(_plant(A, B, C, D))
+        hc.synthesis.riccati_synthesis(_plant(A, B, C, D))
 
 
 def test_bad_partition_and_options(paper):
@@ -195,4 +195,4 @@ def test_bad_partition_and_options(paper):
     with pytest.raises(ParameterError, match="unknown option"):
         hc.synthesize(g2, bogus=1)
     with pytest.raises(ParameterError, match="rtol"):
-        hc.riccati_synthesis(g2, rtol=0.0)
+        hc.synthesis.riccati_synthesis(g2, rtol=0.0)

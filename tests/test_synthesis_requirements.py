@@ -33,12 +33,17 @@ def test_passive_design_is_certified_by_independent_checks(setup, passive2):
     assert rep.certified and rep.margin == pytest.approx(pas.value, rel=1e-9)
     # the objective is the exact worst case over the box, minimum over the band
     f = np.geomspace(100.0, 1000.0, 3001)
-    worst = hc.added_damping_bounds(d, act, unc, f)[1]
+    worst = hc.robust.added_damping_bounds(d, actuator=act, uncertainty=unc, frequency_hz=f)[1]
     assert obj.value <= worst.min() + 1e-9 and obj.value == pytest.approx(worst.min(), rel=1e-3)
     # far more than the bare actuator (c0 = 1.19 N s/m at most) and the band-pass start (15)
     assert obj.value > 30.0
     # passive: no random passive structure x box point is destabilized
-    survey = hc.stability_survey(d, act, unc, hc.random_chain_structures(40, seed=11))
+    survey = hc.stability_survey(
+        d,
+        actuator=act,
+        uncertainty=unc,
+        structures=hc.structures.random_chain_structures(40, seed=11),
+    )
     assert survey.n_unstable == 0 and survey.n_loops == 360
     assert d.stable and np.isfinite(d.gamma) and "Passivity(margin=1)" in d.summary()
 
@@ -109,7 +114,7 @@ def test_chained_requirement_design_is_never_worse_than_its_init(setup, passive2
     assert pas.met and obj.value >= passive2.requirements[0].value * (1 - 1e-9)
     # the same one-port as the order-2 design: Z_a agrees to rounding over the band
     f = np.geomspace(1.0, 1e4, 400)
-    za3 = hc.actuator_impedance(d, act, f)
-    za2 = hc.actuator_impedance(passive2, act, f)
+    za3 = hc.actuator_impedance(d, actuator=act, frequency_hz=f)
+    za2 = hc.actuator_impedance(passive2, actuator=act, frequency_hz=f)
     np.testing.assert_allclose(za3, za2, rtol=1e-7)
     assert any("init controller" in w for w in d.warnings)

@@ -53,7 +53,7 @@ def _direct(actuator, vs, s):
 
 
 def test_nominal_tf_eq12_matches_equations_of_motion(actuator, vs, rng):
-    P = hc.nominal_tf(actuator, vs)
+    P = hc.uncertainty.nominal_tf(actuator, vs)
     w = TWO_PI * 10 ** rng.uniform(0, 5, 25)
     Pt = np.array([_poly_eval(P, 1j * x) for x in w])
     Pd = np.array([_direct(actuator, vs, 1j * x) for x in w])
@@ -63,18 +63,18 @@ def test_nominal_tf_eq12_matches_equations_of_motion(actuator, vs, rng):
 def test_state_space_matches_eq12_above_20hz(actuator, vs, rng):
     """The realization (6)-(8) with output a_v has D = -1/m_v = -1e5, so below ~20 Hz its
     response (~1e-7) is lost to cancellation; above it agrees with eq (12)."""
-    P = hc.nominal_tf(actuator, vs)
+    P = hc.uncertainty.nominal_tf(actuator, vs)
     G = vco_state_space_u_to_av(actuator, vs)
     w = TWO_PI * 10 ** rng.uniform(np.log10(20), 5, 25)
     Pt = np.array([_poly_eval(P, 1j * x) for x in w])
-    np.testing.assert_allclose(hc.frf(G, w)[:, 0, 0], Pt, rtol=1e-7)
+    np.testing.assert_allclose(hc.lft.frf(G, w)[:, 0, 0], Pt, rtol=1e-7)
 
 
 def test_weight_tf_eq13_matches_physical_realization(actuator, vs, uncertainty, rng):
-    W = hc.weight_tf(actuator, vs, uncertainty)
+    W = hc.uncertainty.weight_tf(actuator, vs, uncertainty)
     Ws = weight_state_space(actuator, vs, uncertainty)
     w = TWO_PI * 10 ** rng.uniform(0, 5, 25)
-    Wg = hc.frf(Ws, w)[:, :, 0]
+    Wg = hc.lft.frf(Ws, w)[:, :, 0]
     Wt = np.array([[complex(W[i, 0](1j * x)) for i in range(2)] for x in w])
     np.testing.assert_allclose(Wt, Wg, rtol=1e-6, atol=1e-12)
 
@@ -82,8 +82,8 @@ def test_weight_tf_eq13_matches_physical_realization(actuator, vs, uncertainty, 
 def test_eq11_identity_random(actuator, vs, uncertainty, rng):
     """P~ = P / (1 + Delta W) (eqs 11-13) against the directly perturbed equations of motion,
     at 200 random (Delta_c, Delta_k) in [-1, 1]^2 and frequencies in 1 Hz - 100 kHz: <= 1e-9."""
-    P = hc.nominal_tf(actuator, vs)
-    W = hc.weight_tf(actuator, vs, uncertainty)
+    P = hc.uncertainty.nominal_tf(actuator, vs)
+    W = hc.uncertainty.weight_tf(actuator, vs, uncertainty)
     worst = 0.0
     for _ in range(200):
         dk, dc = rng.uniform(-1, 1, 2)
@@ -101,8 +101,8 @@ def test_weight_realization_gives_eq11_above_20hz(actuator, vs, uncertainty, rng
     for _ in range(20):
         dk, dc = rng.uniform(-1, 1, 2)
         w = TWO_PI * 10 ** rng.uniform(np.log10(20), 5, 5)
-        Pn = hc.frf(P, w)[:, 0, 0]
-        Wv = hc.frf(Ws, w)[:, :, 0]
+        Pn = hc.lft.frf(P, w)[:, 0, 0]
+        Wv = hc.lft.frf(Ws, w)[:, :, 0]
         rhs = Pn / (1 + dc * Wv[:, 0] + dk * Wv[:, 1])
         direct = np.array([_direct(uncertainty.actual(actuator, dk, dc), vs, 1j * x) for x in w])
         np.testing.assert_allclose(rhs, direct, rtol=1e-7)
@@ -110,11 +110,11 @@ def test_weight_realization_gives_eq11_above_20hz(actuator, vs, uncertainty, rng
 
 def test_eq11_polynomial_form(actuator, vs, uncertainty, rng):
     """The same identity through the closed forms (12)-(13): P~ = -m0 s^4 / (D + Dc Nc + Dk Nk)."""
-    P = hc.nominal_tf(actuator, vs)
-    W = hc.weight_tf(actuator, vs, uncertainty)
+    P = hc.uncertainty.nominal_tf(actuator, vs)
+    W = hc.uncertainty.weight_tf(actuator, vs, uncertainty)
     for _ in range(10):
         dk, dc = rng.uniform(-1, 1, 2)
-        Pt = hc.perturbed_tf(actuator, vs, uncertainty, dk, dc)
+        Pt = hc.uncertainty.perturbed_tf(actuator, vs, uncertainty, dk, dc)
         s = 1j * TWO_PI * 10 ** rng.uniform(1, 4)
         lhs = complex(Pt(s))
         rhs = complex(P(s)) / (1 + dc * complex(W[0, 0](s)) + dk * complex(W[1, 0](s)))
@@ -123,7 +123,7 @@ def test_eq11_polynomial_form(actuator, vs, uncertainty, rng):
 
 def test_cv_must_be_zero(actuator):
     with pytest.raises(hc.ParameterError, match="c_v = 0"):
-        hc.nominal_tf(actuator, hc.VirtualStructure(1e-5, 7e5, 1.0))
+        hc.uncertainty.nominal_tf(actuator, hc.VirtualStructure(1e-5, 7e5, 1.0))
 
 
 @settings(max_examples=200, deadline=None, derandomize=True)
@@ -133,7 +133,7 @@ def test_eq11_identity_property(dk, dc, log_f, frac_k, frac_c):
     """Property form of eq (11) over every error box size up to 95 % (hypothesis, derandomized)."""
     actuator, vs = hc.ProofMassActuator.paper(), hc.VirtualStructure.paper()
     unc = hc.ActuatorUncertainty.fraction(actuator, frac_k, frac_c)
-    P, W = hc.nominal_tf(actuator, vs), hc.weight_tf(actuator, vs, unc)
+    P, W = hc.uncertainty.nominal_tf(actuator, vs), hc.uncertainty.weight_tf(actuator, vs, unc)
     s = 1j * TWO_PI * 10**log_f
     direct = _direct(unc.actual(actuator, dk, dc), vs, s)
     rhs = _poly_eval(P, s) / (1 + dc * _poly_eval(W[0, 0], s) + dk * _poly_eval(W[1, 0], s))

@@ -41,7 +41,7 @@ import sys
 import warnings
 
 from .. import exceptions
-from ..io.jsonfmt import to_json
+from .._jsonfmt import to_json
 from . import commands
 from .commands import PROG, Context, one_line
 from .config import UsageError
@@ -161,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
     """
-    from ..benchmark import add_arguments as add_bench_arguments
+    from ..paper.benchmark import add_arguments as add_bench_arguments
 
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--json", action="store_true", help="machine-readable JSON on stdout")

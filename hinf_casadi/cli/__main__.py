@@ -1,3 +1,5 @@
+"""Run the command-line interface as ``python -m hinf_casadi.cli``."""
+
 from . import main
 
 raise SystemExit(main())

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.jsonfmt import to_json
+from .._jsonfmt import to_json
 from . import config
 from .config import UsageError
 
@@ -270,8 +270,15 @@ def run_robustness(design, uncertainty, grid, ctx, structure=None):
         raise UsageError(f"the design's plant {plant.name!r} has no virtual structure, so "
                          "there is no design model to check; use --sdof")
     # progress=None: the robustness module shows a bar on large grids (on a terminal only)
-    return robustness(design.controller, plant.actuator, uncertainty, structure,
-                      grid=tuple(grid), vs=plant.vs, progress=None if ctx.progress else False)
+    return robustness(
+        design.controller,
+        actuator=plant.actuator,
+        uncertainty=uncertainty,
+        structure=structure,
+        grid=tuple(grid),
+        vs=plant.vs,
+        progress=None if ctx.progress else False,
+    )
 
 
 def _save_robustness_plot(report, stem) -> list[str]:
@@ -350,7 +357,7 @@ def _load(path):
 def cmd_check(args, ctx):
     """``check``: robust stability of a saved design over an actuator-error box."""
     from ..io import save_design
-    from ..models import SDOFStructure
+    from ..structures import SDOFStructure
 
     arch = _load(args.file)
     d = arch.design
@@ -358,7 +365,7 @@ def cmd_check(args, ctx):
     if args.sdof and args.structure:
         raise UsageError("--sdof and --structure exclude each other; allowed: one of them")
     if args.structure:
-        from ..io.frf_files import load_structure
+        from ..io import load_structure
 
         structure = load_structure(args.structure)
     else:
@@ -393,7 +400,7 @@ def _reduction(structure, actuator, controller, erk: float, erc: float) -> dict:
     """Table 2 entry: reduction at the open-loop peak (analysis.peak_reduction)."""
     from ..analysis import peak_reduction
 
-    r = peak_reduction(structure, actuator.with_errors(erk, erc), controller)
+    r = peak_reduction(controller, structure=structure, actuator=actuator.with_errors(erk, erc))
     return {"erk": float(erk), "erc": float(erc), "peak_hz": r.peak_frequency_hz,
             "reduction_db": r.reduction_db if r.stable else None,
             "efficiency_pct": r.efficiency_percent if r.stable else None,
@@ -401,7 +408,7 @@ def _reduction(structure, actuator, controller, erk: float, erc: float) -> dict:
 
 
 def _structure_name(structure) -> str:
-    from ..models import describe_structure
+    from ..structures import describe_structure
 
     return describe_structure(structure)
 
@@ -477,8 +484,9 @@ def cmd_show(args, ctx):
 def cmd_reproduce(args, ctx):
     """``reproduce``: the paper's Table 2, Fig. 3 and Fig. 6."""
     from ..exceptions import AssumptionError, CertificateError, SynthesisError
-    from ..models import ProofMassActuator, SDOFStructure, VirtualStructure, valid_band
-    from ..reference import PAPER_TABLE2
+    from ..models import ProofMassActuator, VirtualStructure, valid_band
+    from ..paper import PAPER_TABLE2
+    from ..structures import SDOFStructure
 
     what = set(args.what or ("table2", "fig3", "fig6"))
     out = _out_dir(args.out)
@@ -488,7 +496,8 @@ def cmd_reproduce(args, ctx):
     lines: list[str] = []
     code = 0
     if "fig3" in what:
-        from ..plotting import plot_transmissibility, save_figure
+        from ..paper import plot_transmissibility
+        from ..plotting import save_figure
 
         f_lo, f_hi = valid_band(act, vs)
         files += save_figure(plot_transmissibility(act, vs), out / "fig3")
@@ -497,7 +506,7 @@ def cmd_reproduce(args, ctx):
                      "(paper, read off the plot: 20.6 Hz - 40.3 kHz)")
     if what & {"table2", "fig6"}:
         from .. import synthesis
-        from ..analysis import paper_frf
+        from ..paper import paper_frf
         from ..plant import generalized_plant
         from ..uncertainty import ActuatorUncertainty
 
@@ -513,7 +522,7 @@ def cmd_reproduce(args, ctx):
                 continue
             if "fig6" in what:
                 frfs[name] = paper_frf(
-                    designs[name].controller, act, sdof,
+                    designs[name].controller, actuator=act, structure=sdof,
                     errors=[(r["erk"], r["erc"]) for r in PAPER_TABLE2],
                     frequency_hz=np.logspace(1, np.log10(2000.0), 3001))
         payload["designs"] = {k: design_summary(v) for k, v in designs.items()}
@@ -574,7 +583,7 @@ def _table2_text(rows) -> str:
 
 def cmd_bench(args, ctx):
     """``bench``: the full-order vs reduced-order benchmark (:mod:`hinf_casadi.benchmark`)."""
-    from .. import benchmark
+    from ..paper import benchmark
 
     benchmark.validate_args(args)
     code, result, text, files = benchmark.execute(args, command=[PROG, *ctx.argv],

@@ -28,7 +28,7 @@ import math
 import re
 from pathlib import Path
 
-from ..io.jsonfmt import to_json
+from .._jsonfmt import to_json
 
 __all__ = ["add_parser", "cmd_implement", "parse_lpf"]
 
@@ -51,7 +51,7 @@ def add_parser(subparsers, parents=()):
     argparse.ArgumentParser
         The new sub-parser (its ``func`` default is :func:`cmd_implement`).
     """
-    from ..dsp.discretize import FAST_MODE_POLICIES, METHODS
+    from ..sampling import FAST_MODE_POLICIES, METHODS
 
     p = subparsers.add_parser(
         "implement", parents=list(parents), help="the design on a DSP: sampled-loop certificate",
@@ -165,7 +165,7 @@ def cmd_implement(args, ctx=None):
     from ..dsp import implement, sweep_fs
     from ..exceptions import ParameterError
     from ..io import load_archive
-    from ..models import SDOFStructure
+    from ..structures import SDOFStructure
 
     arch = load_archive(args.file)
     d = arch.design
@@ -207,7 +207,7 @@ def cmd_implement(args, ctx=None):
                      simulate=not args.no_simulate, **common)
     from ..robust.passivity import passivity
 
-    beta = passivity(impl.continuous_controller, d.plant.actuator, unc).margin
+    beta = passivity(impl.continuous_controller, actuator=d.plant.actuator, uncertainty=unc).margin
     from ..exceptions import CertificateError
 
     files, refused = [], []

@@ -102,7 +102,7 @@ def _toml(path: str) -> dict:
 
 
 def _requirement(where: str, table):
-    from ..models import SDOFStructure
+    from ..structures import SDOFStructure
     from ..synthesis import requirements as rq
 
     if not isinstance(table, dict) or "name" not in table:
@@ -214,7 +214,7 @@ def _csv(rows: list, columns: list) -> str:
 
 
 def _write(path: str, text: str) -> str:
-    from ..io.atomic import atomic_write
+    from .._atomic import atomic_write
 
     def fill(tmp):
         with open(tmp, "w", encoding="utf-8", newline="") as f:
@@ -244,8 +244,9 @@ def cmd_sweep(args, ctx=None):
     (int, dict, str)
         Exit code (0: some design ok; 1: none), the JSON payload, the text.
     """
+    from ..paper import reference_row
     from ..plotting import plot_pareto, save_figure
-    from ..sweeps import pareto, reference_row, sweep
+    from ..sweeps import pareto, sweep
 
     spec = load_spec(args.spec)
     kw = dict(spec["sweep"])

@@ -9,7 +9,8 @@ runs, and certifies the loop the DSP is part of::
         ^                                            |
         +------------------------- ZOH (DAC) <-------+
 
-Modules: :mod:`.filters` (the Butterworth), :mod:`.discretize` (fast modes,
+Modules: :mod:`hinf_casadi.sampling` (the chain: :class:`Sampled`, the Butterworth),
+:mod:`.discretize` (fast modes,
 discretization, sections, quantization), :mod:`.loop` (the sampled loop and
 its exact ZOH discretization), :mod:`.certificate` (alpha* by rays, the
 continuous-time estimate), :mod:`.simulate` (the time-simulation
@@ -62,8 +63,8 @@ Modelling decisions
   rounding and overflow of signals inside the cascade are not modelled.
 """
 
+from ..sampling import Butterworth, Sampled
 from .discretize import quantize_sos, sos_to_ss
-from .filters import Butterworth
 from .implementation import (
     BOX_POINTS_3X3,
     BoxSimulation,
@@ -74,35 +75,6 @@ from .implementation import (
     sweep_fs,
 )
 
-
-def _register_archive_classes() -> None:
-    """Make the results storable in design archives (hinf_casadi.io.h5codec allow-list)."""
-    from ..io.h5codec import register_dataclass
-
-    register_dataclass(Butterworth, {"cutoff_hz": "Hz", "cutoff_fraction": "1 (of fs)"})
-    register_dataclass(QuantizationReport, {
-        "sos": "scipy SOS rows [b0 b1 b2 a0 a1 a2]", "margin": "1 (normalized Delta)",
-        "reduction_db": "dB", "frf_error": "1 (relative)"})
-    register_dataclass(BoxSimulation, {
-        "points": "1 (normalized Delta_k, Delta_c)", "growth_per_s": "1/s",
-        "spectral_radius": "1"})
-    register_dataclass(FsSweep, {"fs": "Hz", "margin": "1 (normalized Delta)",
-                                 "margin_estimate": "1 (normalized Delta)",
-                                 "reduction_db": "dB", "lowest_fs_hz": "Hz"})
-    register_dataclass(Implementation, {
-        "controller": "discrete, input y in m/s^2, output u in N, dt = 1/fs in s",
-        "sos": "scipy SOS rows [b0 b1 b2 a0 a1 a2]", "fs": "Hz", "prewarp_hz": "Hz",
-        "delay_samples": "samples", "continuous_controller": "input y in m/s^2, output u in N",
-        "original_controller": "input y in m/s^2, output u in N", "fast_poles": "rad/s",
-        "margin": "1 (normalized Delta, box = 1)", "critical_point": "1 (normalized Delta)",
-        "critical_frequency_hz": "Hz", "margin_continuous": "1 (normalized Delta)",
-        "margin_fast_modes": "1 (normalized Delta)", "margin_estimate": "1 (normalized Delta)",
-        "estimate_frequency_hz": "Hz", "band": "Hz", "peak_frequency_hz": "Hz",
-        "reduction_db": "dB", "reduction_continuous_db": "dB", "reduction_fast_modes_db": "dB",
-        "peak_to_peak_db": "dB", "peak_to_peak_continuous_db": "dB", "timings": "s"})
-
-
-_register_archive_classes()
-
-__all__ = ["BOX_POINTS_3X3", "BoxSimulation", "Butterworth", "FsSweep", "Implementation",
-           "QuantizationReport", "implement", "quantize_sos", "sos_to_ss", "sweep_fs"]
+__all__ = ["BOX_POINTS_3X3", "BoxSimulation", "Butterworth", "Sampled", "FsSweep",
+           "Implementation", "QuantizationReport", "implement", "quantize_sos", "sos_to_ss",
+           "sweep_fs"]

@@ -24,15 +24,12 @@ import scipy.signal as ss
 
 from ..exceptions import ParameterError
 from ..lft import balance_states, controller_matrices
+from ..sampling import FAST_MODE_POLICIES, METHODS
 
 __all__ = ["FAST_MODE_POLICIES", "METHODS", "QUANTIZE_FORMATS", "split_fast_modes",
            "discretize", "to_sos", "sos_to_ss", "discrete_frf", "sos_frf", "quantize_sos",
            "sos_error"]
 
-#: what :func:`split_fast_modes` may do with poles at or above fs/2
-FAST_MODE_POLICIES = ("residualize", "truncate", "keep")
-#: discretization methods
-METHODS = ("tustin", "zoh", "foh")
 #: coefficient formats of :func:`quantize_sos`
 QUANTIZE_FORMATS = ("float32", "q15", "q31")
 

@@ -13,9 +13,12 @@ import re
 
 import numpy as np
 
+from .._atomic import atomic_write
+from .._jsonfmt import to_json
+from .._version import __version__
 from ..exceptions import CertificateError, ParameterError
-from ..io.atomic import atomic_write
-from ..io.jsonfmt import to_json
+from ..structures import describe_structure
+from .discretize import quantize_sos
 
 __all__ = ["c_header_text", "write_c_header", "json_document", "write_json"]
 
@@ -50,14 +53,10 @@ def c_header_text(impl, name: str = "hc_controller", force: bool = False) -> str
     -------
     str
     """
-    from .. import __version__
-
     if not isinstance(name, str) or not _C_IDENT.match(name):
         raise ParameterError(f"name = {name!r}; allowed: a C identifier ([A-Za-z_][A-Za-z0-9_]*)")
     q32 = impl.quantization.get("float32")
     if q32 is None:
-        from .discretize import quantize_sos
-
         sos_f = quantize_sos(impl.sos, "float32")[0]
         f32_note, lost = "float32 coefficients: not analysed", False
     else:
@@ -171,8 +170,6 @@ def json_document(impl) -> dict:
     -------
     dict
     """
-    from .. import __version__
-    from ..models import describe_structure
 
     filt = None if impl.antialias is None else {
         "type": "butterworth", "order": impl.antialias.order,

@@ -15,26 +15,25 @@ import control as ct
 import numpy as np
 
 from .. import _validate as v
+from .._result import Result
+from .._version import __version__
+from ..design import Design
 from ..exceptions import HinfCasadiWarning, ParameterError, warn
-from ..lft import as_controller, controller_matrices, is_stable
-from ..models import (
-    ProofMassActuator,
-    SDOFStructure,
-    VirtualStructure,
-    actual_system,
-    describe_structure,
-)
+from ..lft import as_controller, controller_matrices, is_stable, lft_matrices
+from ..models import CONTROL_BAND_HZ, ProofMassActuator, VirtualStructure, actual_system
+from ..sampling import FILTER_POSITIONS, Butterworth
+from ..structures import SDOFStructure, as_structure, describe_structure
 from ..uncertainty import ActuatorUncertainty
 from . import certificate as cert
 from . import discretize as dz
-from .filters import Butterworth
+from ._freq import evaluate, evaluate_siso
+from .export import write_c_header, write_json
 from .loop import DISCRETE_TOL, analog_loop, nominal_frequency_data, sampled_loop
+from .simulate import simulate_points
 
 __all__ = ["Implementation", "QuantizationReport", "BoxSimulation", "FsSweep", "implement",
            "sweep_fs", "BOX_POINTS_3X3", "FILTER_POSITIONS"]
 
-#: where the Butterworth sits: before the ADC (anti-aliasing) or after the DAC (the paper's)
-FILTER_POSITIONS = ("input", "output")
 #: the nine box points of the time-simulation cross-check, {-1, 0, 1}^2
 BOX_POINTS_3X3 = tuple((dk, dc) for dk in (-1.0, 0.0, 1.0) for dc in (-1.0, 0.0, 1.0))
 #: the default filter: 4th-order Butterworth at fs/4
@@ -163,7 +162,7 @@ class BoxSimulation:
 
 
 @dataclass(frozen=True, eq=False)
-class Implementation:
+class Implementation(Result):
     """A controller ready for a DSP at ``fs``, with its sampled-loop certificate.
 
     Units: fs and every ``*_hz`` in Hz, delays in samples, the controller's
@@ -411,8 +410,6 @@ class Implementation:
             The float32 realization loses stability, or the nominal sampled loop is
             unstable, and ``force`` is False.
         """
-        from .export import write_c_header
-
         return write_c_header(self, path, name=name, overwrite=overwrite, force=force)
 
     def to_json(self, path, *, overwrite: bool = False) -> str:
@@ -430,8 +427,6 @@ class Implementation:
         str
             Absolute path of the JSON file.
         """
-        from .export import write_json
-
         return write_json(self, path, overwrite=overwrite)
 
     def step_response(self, n: int = 200, *, dtype=np.float64) -> np.ndarray:
@@ -481,8 +476,6 @@ def _fmt_db(x: float) -> str:
 
 
 def _resolve_inputs(design_or_controller, actuator, uncertainty, vs, structure):
-    from ..design import Design
-
     provenance = ""
     if isinstance(design_or_controller, Design):
         d = design_or_controller
@@ -490,14 +483,10 @@ def _resolve_inputs(design_or_controller, actuator, uncertainty, vs, structure):
         actuator = p.actuator if actuator is None else actuator
         uncertainty = p.uncertainty if uncertainty is None else uncertainty
         vs = p.vs if vs is None else vs
-        from .. import __version__
-
         provenance = (f"hinf_casadi {__version__}: {d.summary()}; plant {p.name!r} "
                       f"({p.nstates} states, Q = {p.Q}, R = {p.R})")
     K = as_controller(design_or_controller, ninputs=1, noutputs=1, name="controller")
     if not provenance:
-        from .. import __version__
-
         provenance = (f"hinf_casadi {__version__}: controller given directly "
                       f"({K.nstates} states)")
     if not isinstance(actuator, ProofMassActuator):
@@ -515,13 +504,18 @@ def _resolve_inputs(design_or_controller, actuator, uncertainty, vs, structure):
             raise ParameterError(
                 "vs = None; the design model (structure=None) needs the VirtualStructure "
                 "(pass vs=..., or a Design whose plant carries it)")
-    elif not isinstance(structure, (SDOFStructure, ct.StateSpace)):
-        raise ParameterError(
-            f"structure is a {type(structure).__name__}; allowed: None (the design model), "
-            "an SDOFStructure or a control.StateSpace (force -> acceleration)")
     else:
         actual_system(structure, actuator)  # validates SISO, continuous time
     return K, actuator, uncertainty, vs, provenance
+
+
+def _with_model(structure, name):
+    if structure is not None and not structure.has_model:
+        raise ParameterError(
+            f"{name} is {structure.describe()}: the sampled loop's exact poles need a state "
+            "space; for measured data use the implemented impedance's certificate, "
+            "Implementation.passivity.check(structure)")
+    return structure
 
 
 def _check_options(fs, method, prewarp_hz, delay_samples, antialias, filter_position,
@@ -572,8 +566,6 @@ def _open_loop_peak(structure, actuator, band, npts=4000):
     """
     from scipy.optimize import minimize_scalar
 
-    from ._freq import evaluate_siso
-
     G = actual_system(structure, actuator)
     A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
     B, D = B[:, :1], D[:, :1]
@@ -603,9 +595,6 @@ def _open_loop_peak(structure, actuator, band, npts=4000):
 
 def _continuous_reduction(structure, actuator, K, f_pk: float, f_grid) -> tuple:
     """(reduction dB at f_pk, peak-to-peak dB on f_grid, stable) of u = K a_1, continuous."""
-    from ..lft import lft_matrices
-    from ._freq import evaluate
-
     G = actual_system(structure, actuator)
     A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
     Ak, Bk, Ck, Dk = controller_matrices(K)
@@ -655,7 +644,7 @@ def _pole_radius(sos: np.ndarray) -> float:
 def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=None,
               delay_samples: int = 1, antialias=_DEFAULT, filter_position: str = "input",
               structure=None, actuator=None, uncertainty=None, vs=None,
-              fast_modes: str = "residualize", quantize=None, band=(50.0, 1000.0),
+              fast_modes: str = "residualize", quantize=None, band=CONTROL_BAND_HZ,
               reduction_structure=None, simulate: bool = True, n_rays: int = cert.N_RAYS,
               seed: int = 0) -> Implementation:
     """Discretize a controller for a DSP at ``fs`` and certify the sampled loop.
@@ -765,16 +754,23 @@ def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, a
     if n_rays % 8:
         raise ParameterError(f"n_rays = {n_rays}; allowed: a multiple of 8 (corners and edge "
                              "midpoints of the box are rays)")
+    structure = _with_model(as_structure(structure), "structure")
+    notes = []
     K0, actuator, uncertainty, vs, provenance = _resolve_inputs(
         design_or_controller, actuator, uncertainty, vs, structure)
-    red_struct = reduction_structure
+    red_struct = _with_model(as_structure(reduction_structure), "reduction_structure")
     if red_struct is None:
         red_struct = structure if structure is not None else SDOFStructure.paper()
-    elif not isinstance(red_struct, (SDOFStructure, ct.StateSpace)):
-        raise ParameterError(f"reduction_structure is a {type(red_struct).__name__}; allowed: "
-                             "an SDOFStructure or a control.StateSpace")
+    if band[0] >= fs / 2:
+        raise ParameterError(
+            f"band = ({band[0]:g}, {band[1]:g}) Hz lies at or above the Nyquist frequency "
+            f"fs/2 = {fs / 2:g} Hz; allowed: a band below fs/2 (raise fs)")
+    if band[1] > fs / 2:
+        notes.append(
+            f"the Nyquist frequency fs/2 = {fs / 2:g} Hz lies inside the band {band[0]:g}-"
+            f"{band[1]:g} Hz: the DSP cannot act above {fs / 2:g} Hz, the sampled figures "
+            f"cover {band[0]:g}-{0.499 * fs:g} Hz only; choose fs > {2 * band[1]:g} Hz")
     cache = {} if cache is None else cache
-    notes = []
     T = 1.0 / fs
 
     # --- controller: fast modes, discretization, sections --------------------------------
@@ -949,8 +945,6 @@ def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, a
 def simulate_box(sl, structure, actuator, uncertainty, vs, filt, position, sos, fs, delay, *,
                  points=BOX_POINTS_3X3, n_samples=None, seed=0) -> BoxSimulation:
     """Time simulation at box points against the sampled loop's eigenvalues (private)."""
-    from .simulate import simulate_points
-
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     rho = sl.spectral_radius(pts[:, 0], pts[:, 1])
     cstable = rho < 1 - DISCRETE_TOL
@@ -1048,7 +1042,7 @@ def _short(x):
 
 def sweep_fs(design_or_controller, fs, *, delay_samples: int = 1, antialias=_DEFAULT,
              structure=None, actuator=None, uncertainty=None, vs=None, method="tustin",
-             fast_modes="residualize", band=(50.0, 1000.0), reduction_structure=None,
+             fast_modes="residualize", band=CONTROL_BAND_HZ, reduction_structure=None,
              refine: bool = True, rtol: float = 0.01, n_rays: int = cert.N_RAYS) -> FsSweep:
     """alpha* and reduction of the sampled loop over sample rates; the lowest fs with alpha* >= 1.
 

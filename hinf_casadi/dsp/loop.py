@@ -37,9 +37,9 @@ import scipy.linalg as sl
 
 from ..exceptions import ParameterError
 from ..lft import controller_matrices
-from ..models import ProofMassActuator, SDOFStructure, actual_system, vco_state_space
+from ..models import ProofMassActuator, actual_system, vco_state_space
 from ..robust.loop import AffineLoop, build_affine_loop, loop_arrays
-from .filters import Butterworth
+from ..sampling import Butterworth
 
 __all__ = ["DISCRETE_TOL", "analog_model", "analog_loop", "SampledLoop"]
 
@@ -122,7 +122,7 @@ def analog_model(structure, actuator, vs, filt: Butterworth | None, exo: bool = 
 
     Parameters
     ----------
-    structure : None, SDOFStructure or control.StateSpace
+    structure : None or a Structure with a state space
         ``None``: the design model (actuator + virtual structure, output a_v).
     actuator : ProofMassActuator
         The actual actuator.
@@ -327,7 +327,3 @@ def nominal_frequency_data(structure, actuator, vs, filt, Kd: ct.StateSpace, del
     h0 = np.where(w > 0, (1 - np.exp(-s * T)) / np.where(w > 0, s * T, 1.0), 1.0)
     closed = Pj[:, 0] * (1.0 + Pj[:, 1] * Fj * h0 * L * S)
     return {"open": Pj[:, 0], "closed": closed}
-
-
-def _is_structure(structure) -> bool:
-    return isinstance(structure, (SDOFStructure, ct.StateSpace))

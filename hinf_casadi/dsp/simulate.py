@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import _validate as v
 from ..models import ProofMassActuator, actual_system, vco_state_space
-from .filters import Butterworth
+from ..sampling import Butterworth
 
 __all__ = ["simulate_points"]
 

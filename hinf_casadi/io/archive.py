@@ -17,7 +17,7 @@ Layout (every node carries a ``kind`` attribute; physical quantities a
     /design/controller    kind = "statespace": A, B, C, D, inputs, outputs, states, name, dt
     /design/plant         kind = "dataclass" (GeneralizedPlant) ...
     /robustness           optional, a registered dataclass (RobustnessReport)
-    /frf                  optional, :class:`~hinf_casadi.analysis.PaperFRF`
+    /frf                  optional, :class:`~hinf_casadi.paper.PaperFRF`
     /implementation/<i>   optional, :class:`~hinf_casadi.dsp.Implementation` (one per DSP)
 
 The mapping of values is explicit and allow-listed (:mod:`.h5codec`): nothing
@@ -47,10 +47,12 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
-from ..analysis import PaperFRF, paper_frf
+from .. import _atomic as atomic
+from .._version import __version__
 from ..design import Design
+from ..dsp import Implementation
 from ..exceptions import ArchiveError
-from . import atomic
+from ..paper import PaperFRF, paper_frf
 from .h5codec import Corrupt, allowed_key, digest, read, set_kind, write
 
 __all__ = [
@@ -129,8 +131,6 @@ def _versions() -> dict[str, str]:
 
 
 def _package_version() -> str:
-    from .. import __version__
-
     return __version__
 
 
@@ -146,8 +146,9 @@ def save_design(path, design: Design, *, robustness=None, frf=True, implementati
         The design; its plant carries the actuator, virtual structure,
         uncertainty (eqs (1)-(14)) and weights Q, R (eq (18)).
     robustness : object, optional
-        A robustness report (an allow-listed frozen dataclass such as
-        ``RobustnessReport``), stored under ``/robustness``.
+        A report of the design (any allow-listed result: RobustnessReport, the
+        data-based FRDRobustnessReport of a measured FRF, PassivityReport, ...),
+        stored under ``/robustness``.
     frf : bool or PaperFRF
         ``True`` (default): compute and store the Fig. 6 frequency responses
         (:func:`paper_frf`) when the plant carries an actuator and the
@@ -187,11 +188,11 @@ def save_design(path, design: Design, *, robustness=None, frf=True, implementati
     if robustness is not None and not (dataclasses.is_dataclass(robustness)
                                        and allowed_key(type(robustness))):
         raise TypeError(
-            f"robustness must be an allow-listed dataclass (e.g. RobustnessReport), got "
-            f"{type(robustness).__name__}"
+            f"robustness is a {type(robustness).__name__}; allowed: a report the archive "
+            "stores (RobustnessReport, FRDRobustnessReport, PassivityReport, "
+            "SampledPassivityReport, ... : hinf_casadi.io.h5codec.ALLOWED_DATACLASSES, or a "
+            "class added by hinf_casadi.io.register_dataclass)"
         )
-    from ..dsp import Implementation
-
     impls = () if implementation is None else (
         (implementation,) if isinstance(implementation, Implementation) else tuple(implementation))
     for im in impls:
@@ -240,7 +241,7 @@ def _default_frf(design: Design) -> PaperFRF | None:
     K = design.controller
     if plant.actuator is None or K.ninputs != 1 or K.noutputs != 1:
         return None
-    return paper_frf(K, plant.actuator)
+    return paper_frf(K, actuator=plant.actuator)
 
 
 # --------------------------------------------------------------------------- load
@@ -336,8 +337,6 @@ def _load_open(f: h5py.File, p: str) -> DesignArchive:
     frf = read(f["frf"], "frf") if "frf" in f else None
     if frf is not None and not isinstance(frf, PaperFRF):
         raise Corrupt(f"/frf holds a {type(frf).__name__}, not a PaperFRF")
-    from ..dsp import Implementation  # registers the DSP result classes with the codec
-
     impls = tuple(read(f["implementation"], "implementation")) if "implementation" in f else ()
     if any(not isinstance(im, Implementation) for im in impls):
         raise Corrupt("/implementation holds something other than Implementations")

@@ -43,8 +43,10 @@ import re
 import control as ct
 import numpy as np
 
+from .._atomic import atomic_write
 from ..exceptions import ParameterError
-from .atomic import atomic_write
+from ..structures import as_structure, validate_frd
+from .h5codec import Corrupt, read
 
 __all__ = ["read_frf_csv", "write_frf_csv", "read_uff58", "write_uff58", "save_frf_h5",
            "read_frf_h5", "load_structure", "FRF_FORMAT"]
@@ -98,8 +100,6 @@ def _to_accelerance(power, scale, w, h):
 
 
 def _finish(path, w, h, name, where=None):
-    from ..frd import validate_frd
-
     frd = ct.frd(h.reshape(1, 1, -1), w, inputs="f", outputs="a_1", name=name)
     return validate_frd(frd, name=where or os.fspath(path))
 
@@ -395,8 +395,11 @@ def _read_binary58(path, index):
     try:
         import pyuff
     except ImportError:
-        raise _err(path, what="binary dataset 58b; install the optional 'pyuff' package to read "
-                              "it (pip install pyuff), or export ASCII UFF58") from None
+        raise _err(
+            path,
+            what="binary dataset 58b; install the optional 'pyuff' package to read "
+            "it (pip install 'hinf_casadi[frf]'), or export ASCII UFF58",
+        ) from None
     sets = pyuff.UFF(os.fspath(path)).read_sets()
     sets = [sets] if isinstance(sets, dict) else list(sets)
     sets = [s for s in sets if s.get("type") == 58]
@@ -547,8 +550,8 @@ def write_uff58(path, frd, *, node: int = 1, direction: int = 3, overwrite: bool
     try:
         import pyuff
     except ImportError:
-        raise ParameterError("write_uff58 needs the optional 'pyuff' package (pip install "
-                             "pyuff)") from None
+        raise ParameterError("write_uff58 needs the optional 'pyuff' package: pip install "
+                             "'hinf_casadi[frf]'") from None
     f = np.asarray(frd.omega, dtype=float) / (2 * math.pi)
     h = np.asarray(frd.frdata)[0, 0].astype(complex)
 
@@ -586,8 +589,6 @@ def save_frf_h5(path, frd, *, overwrite: bool = False) -> str:
         Absolute path of the HDF5 file.
     """
     import h5py
-
-    from ..frd import validate_frd
 
     validate_frd(frd)
     f = np.asarray(frd.omega, dtype=float) / (2 * math.pi)
@@ -665,8 +666,10 @@ def load_structure(path):
 
     Returns
     -------
-    control.FrequencyResponseData or control.StateSpace
-        A driving-point accelerance at the actuator point.
+    Structure
+        A driving-point accelerance at the actuator point: a
+        :class:`~hinf_casadi.structures.MeasuredStructure` for FRF files, the stored
+        structure (any archived form) for a ``structure`` node.
 
     Raises
     ------
@@ -678,9 +681,9 @@ def load_structure(path):
         raise ParameterError(f"{path}: no such file")
     ext = os.path.splitext(path)[1].lower()
     if ext in (".csv", ".txt"):
-        return read_frf_csv(path)
+        return as_structure(read_frf_csv(path))
     if ext in (".uff", ".unv", ".uf"):
-        return read_uff58(path)
+        return as_structure(read_uff58(path))
     if ext in (".h5", ".hdf5"):
         import h5py
 
@@ -689,21 +692,15 @@ def load_structure(path):
             fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
             has_ss = "structure" in fh
         if fmt == FRF_FORMAT:
-            return read_frf_h5(path)
+            return as_structure(read_frf_h5(path))
         if has_ss:
-            from ..frd import as_structure
-            from .h5codec import Corrupt, read
-
             with h5py.File(path, "r") as fh:
                 try:
                     sys = read(fh["structure"], "structure")
                 except (Corrupt, KeyError) as e:
                     raise _err(path, what=f"node 'structure' is corrupted ({e})") from None
-            if not isinstance(sys, ct.StateSpace):
-                raise _err(path, what=f"node 'structure' is a {type(sys).__name__}; allowed: "
-                                      "a state-space model")
             try:
-                return as_structure(sys, allow_frd=False)
+                return as_structure(sys)
             except ParameterError as e:
                 raise _err(path, what=str(e)) from None
         raise _err(path, what=f"neither an FRF file (format {FRF_FORMAT!r}) nor a file with a "

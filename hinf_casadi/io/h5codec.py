@@ -2,7 +2,8 @@
 
 ``None``, bools, ints, floats (NaN and inf included), complex numbers, strings,
 numpy arrays (numeric, boolean, complex or unicode), lists, tuples, dicts with
-string keys, :class:`control.StateSpace` and the frozen dataclasses of an
+string keys, :class:`control.StateSpace`, :class:`control.FrequencyResponseData`
+and the frozen dataclasses of an
 allow-list (:data:`ALLOWED_DATACLASSES`, extendable by
 :func:`register_dataclass`). Every node carries a ``kind`` attribute and
 physical quantities a ``units`` attribute. Nothing is ever pickled and decoding
@@ -36,26 +37,38 @@ class Corrupt(Exception):
 ALLOWED_DATACLASSES: tuple[str, ...] = (
     "hinf_casadi.models:ProofMassActuator",
     "hinf_casadi.models:VirtualStructure",
-    "hinf_casadi.models:SDOFStructure",
+    "hinf_casadi.structures.sdof:SDOFStructure",
+    "hinf_casadi.structures.plate:PlateStructure",
+    "hinf_casadi.structures._base:ModelStructure",
+    "hinf_casadi.structures.measured:MeasuredStructure",
     "hinf_casadi.uncertainty:ActuatorUncertainty",
     "hinf_casadi.plant:GeneralizedPlant",
     "hinf_casadi.scaling:PlantScaling",
     "hinf_casadi.design:Design",
-    "hinf_casadi.analysis:PaperFRF",
-    "hinf_casadi.analysis:Resonance",
+    "hinf_casadi.sampling:Butterworth",
+    "hinf_casadi.sampling:Sampled",
+    "hinf_casadi.paper.fig6:PaperFRF",
+    "hinf_casadi.analysis.results:Resonance",
+    "hinf_casadi.analysis.results:PeakReduction",
+    "hinf_casadi.analysis.measured:FRDPeakReduction",
+    "hinf_casadi.analysis.measured:FRDNyquist",
     "hinf_casadi.robust.report:RobustnessReport",
     "hinf_casadi.robust.passivity:PassivityReport",
+    "hinf_casadi.robust.measured:FRDRobustnessReport",
     "hinf_casadi.synthesis.requirements:RequirementResult",
     "hinf_casadi.dsp.implementation:Implementation",
     "hinf_casadi.dsp.implementation:QuantizationReport",
     "hinf_casadi.dsp.implementation:BoxSimulation",
     "hinf_casadi.dsp.implementation:FsSweep",
-    "hinf_casadi.dsp.filters:Butterworth",
 )
 
 #: Classes stored under another name by earlier schema versions (read-only translation).
 LEGACY_CLASSES: dict[str, str] = {
-    "hinf_casadi.archive:PaperFRF": "hinf_casadi.analysis:PaperFRF",
+    "hinf_casadi.archive:PaperFRF": "hinf_casadi.paper.fig6:PaperFRF",
+    "hinf_casadi.analysis:PaperFRF": "hinf_casadi.paper.fig6:PaperFRF",
+    "hinf_casadi.analysis:Resonance": "hinf_casadi.analysis.results:Resonance",
+    "hinf_casadi.models:SDOFStructure": "hinf_casadi.structures.sdof:SDOFStructure",
+    "hinf_casadi.dsp.filters:Butterworth": "hinf_casadi.sampling:Butterworth",
     "hinf_casadi.robustness:RobustnessReport": "hinf_casadi.robust.report:RobustnessReport",
 }
 #: Fields renamed since schema version 1: {class key: {old name: new name}}.
@@ -74,8 +87,17 @@ _UNITS: dict[str, dict[str, str]] = {
         "mass": "kg", "stiffness": "N/m", "damping": "N s/m"},
     "hinf_casadi.models:VirtualStructure": {
         "mass": "kg", "stiffness": "N/m", "damping": "N s/m"},
-    "hinf_casadi.models:SDOFStructure": {
+    "hinf_casadi.structures.sdof:SDOFStructure": {
         "mass": "kg", "stiffness": "N/m", "damping": "N s/m"},
+    "hinf_casadi.structures.plate:PlateStructure": {
+        "width": "m", "length": "m", "thickness": "m", "youngs_modulus": "Pa",
+        "density": "kg/m^3", "actuator_point": "m", "fixed_mass": "kg",
+        "clamp_translational_stiffness": "N/m per m", "clamp_rotational_stiffness":
+        "N m/rad per m", "damping_ratio": "1"},
+    "hinf_casadi.structures._base:ModelStructure": {
+        "system": "input force in N, output acceleration in m/s^2"},
+    "hinf_casadi.structures.measured:MeasuredStructure": {
+        "frd": "(m/s^2)/N at omega in rad/s", "phase_error_deg": "deg"},
     "hinf_casadi.uncertainty:ActuatorUncertainty": {"stiffness": "N/m", "damping": "N s/m"},
     "hinf_casadi.plant:GeneralizedPlant": {
         "Q": "s^2/m", "R": "1/N", "system": "SI (inputs N, outputs m/s^2 or weighted)"},
@@ -86,7 +108,7 @@ _UNITS: dict[str, dict[str, str]] = {
         "gamma": "1 (closed-loop gain of the weighted channels)",
         "gamma_claimed": "1 (closed-loop gain of the weighted channels)",
         "peak_frequency_hz": "Hz", "closed_loop_poles": "rad/s", "wall_time": "s"},
-    "hinf_casadi.analysis:PaperFRF": {
+    "hinf_casadi.paper.fig6:PaperFRF": {
         "frequency_hz": "Hz", "errors": "1 (fractions of nominal k_0, c_0)",
         "open_loop": "(m/s^2)/N", "closed_loop": "(m/s^2)/N"},
     "hinf_casadi.robust.passivity:PassivityReport": {
@@ -95,7 +117,7 @@ _UNITS: dict[str, dict[str, str]] = {
         "nominal_added_damping": "N s/m", "worst_added_damping": "N s/m",
         "worst_point": "1 (normalized Delta_k, Delta_c)", "box_limit": "1", "timings": "s",
         "controller": "input a in m/s^2, output u in N"},
-    "hinf_casadi.analysis:Resonance": {
+    "hinf_casadi.analysis.results:Resonance": {
         "frequency_hz": "Hz", "open_loop_gain": "(m/s^2)/N", "closed_loop_gain": "(m/s^2)/N",
         "reduction_db": "dB"},
     "hinf_casadi.robust.report:RobustnessReport": {
@@ -107,6 +129,41 @@ _UNITS: dict[str, dict[str, str]] = {
         "worst_point": "1 (normalized Delta_k, Delta_c)", "worst_frequency_hz": "Hz",
         "nominal_reduction_db": "dB", "box": "1 (normalized)", "band": "Hz", "timings": "s"},
 }
+
+_UNITS.update({
+    "hinf_casadi.sampling:Butterworth": {"cutoff_hz": "Hz", "cutoff_fraction": "1 (of fs)"},
+    "hinf_casadi.sampling:Sampled": {"fs": "Hz", "delay_samples": "samples",
+                                     "prewarp_hz": "Hz"},
+    "hinf_casadi.robust.measured:FRDRobustnessReport": {
+        "margin": "1 (normalized Delta, box = 1)", "margin_data": "1 (normalized Delta)",
+        "coverage_margin": "1 (normalized Delta)", "critical_frequency_hz": "Hz",
+        "critical_point": "1 (normalized Delta_k, Delta_c)", "frequency_range_hz": "Hz",
+        "frequency_hz": "Hz", "alpha_per_frequency": "1 (normalized Delta)",
+        "delta_k": "1 (normalized)", "delta_c": "1 (normalized)", "reduction_db": "dB",
+        "peak_frequency_hz": "Hz", "peak_ratio_db": "dB", "closed_loop_peak_frequency_hz": "Hz",
+        "worst_reduction_db": "dB", "worst_frequency_hz": "Hz", "nominal_reduction_db": "dB",
+        "band": "Hz", "timings": "s"},
+    "hinf_casadi.dsp.implementation:QuantizationReport": {
+        "sos": "scipy SOS rows [b0 b1 b2 a0 a1 a2]", "margin": "1 (normalized Delta)",
+        "reduction_db": "dB", "frf_error": "1 (relative)"},
+    "hinf_casadi.dsp.implementation:BoxSimulation": {
+        "points": "1 (normalized Delta_k, Delta_c)", "growth_per_s": "1/s",
+        "spectral_radius": "1"},
+    "hinf_casadi.dsp.implementation:FsSweep": {
+        "fs": "Hz", "margin": "1 (normalized Delta)", "margin_estimate": "1 (normalized Delta)",
+        "reduction_db": "dB", "lowest_fs_hz": "Hz"},
+    "hinf_casadi.dsp.implementation:Implementation": {
+        "controller": "discrete, input y in m/s^2, output u in N, dt = 1/fs in s",
+        "sos": "scipy SOS rows [b0 b1 b2 a0 a1 a2]", "fs": "Hz", "prewarp_hz": "Hz",
+        "delay_samples": "samples", "continuous_controller": "input y in m/s^2, output u in N",
+        "original_controller": "input y in m/s^2, output u in N", "fast_poles": "rad/s",
+        "margin": "1 (normalized Delta, box = 1)", "critical_point": "1 (normalized Delta)",
+        "critical_frequency_hz": "Hz", "margin_continuous": "1 (normalized Delta)",
+        "margin_fast_modes": "1 (normalized Delta)", "margin_estimate": "1 (normalized Delta)",
+        "estimate_frequency_hz": "Hz", "band": "Hz", "peak_frequency_hz": "Hz",
+        "reduction_db": "dB", "reduction_continuous_db": "dB", "reduction_fast_modes_db": "dB",
+        "peak_to_peak_db": "dB", "peak_to_peak_continuous_db": "dB", "timings": "s"},
+})
 
 _REGISTERED: dict[str, type] = {}
 
@@ -228,14 +285,17 @@ def write(parent: h5py.Group, name: str, value, where: str, units: str | None = 
             grp[str(i)].attrs["key"] = key
     elif isinstance(value, ct.StateSpace):
         _write_statespace(parent, name, value, where, units)
+    elif isinstance(value, ct.FrequencyResponseData):
+        _write_frd(parent, name, value, where, units)
     elif dataclasses.is_dataclass(value) and not isinstance(value, type):
         _write_dataclass(parent, name, value, where, units)
     else:
         raise TypeError(
             f"{where} has type {type(value).__module__}.{type(value).__qualname__}, which the "
             "archive cannot store (allowed: None, bool, int, float, complex, str, numpy arrays, "
-            "lists, tuples, dicts with str keys, control.StateSpace and allow-listed frozen "
-            "dataclasses; see hinf_casadi.register_dataclass)"
+            "lists, tuples, dicts with str keys, control.StateSpace, "
+            "control.FrequencyResponseData and allow-listed frozen dataclasses; "
+            "see hinf_casadi.io.register_dataclass)"
         )
 
 
@@ -273,6 +333,16 @@ def _write_statespace(parent, name, sys_: ct.StateSpace, where: str, units) -> N
     write(grp, "name", str(sys_.name), f"{where}.name")
     dt = sys_.dt
     write(grp, "dt", dt if dt is None or isinstance(dt, bool) else float(dt), f"{where}.dt")
+
+
+def _write_frd(parent, name, frd: ct.FrequencyResponseData, where: str, units) -> None:
+    grp = parent.create_group(name)
+    set_kind(grp, "frd", units)
+    write(grp, "omega", np.asarray(frd.omega, dtype=float), f"{where}.omega", "rad/s")
+    write(grp, "response", np.asarray(frd.frdata, dtype=complex), f"{where}.response")
+    write(grp, "inputs", list(frd.input_labels), f"{where}.inputs")
+    write(grp, "outputs", list(frd.output_labels), f"{where}.outputs")
+    write(grp, "name", str(frd.name), f"{where}.name")
 
 
 def _write_dataclass(parent, name, obj, where: str, units) -> None:
@@ -342,6 +412,8 @@ def read(node, where: str):
         return out
     if kind == "statespace":
         return _read_statespace(node, where)
+    if kind == "frd":
+        return _read_frd(node, where)
     if kind == "dataclass":
         return _read_dataclass(node, where)
     raise Corrupt(f"{where} has unknown kind {kind!r}")
@@ -357,6 +429,18 @@ def _read_statespace(grp, where: str) -> ct.StateSpace:
                        f"not match {n} states, {m} inputs, {p} outputs")
     return ct.ss(A, B, C, D, dt=parts["dt"], inputs=parts["inputs"], outputs=parts["outputs"],
                  states=parts["states"], name=parts["name"])
+
+
+def _read_frd(grp, where: str) -> ct.FrequencyResponseData:
+    parts = {k: read(grp[k], f"{where}.{k}") for k in
+             ("omega", "response", "inputs", "outputs", "name")}
+    w = np.asarray(parts["omega"], dtype=float)
+    data = np.asarray(parts["response"], dtype=complex)
+    if data.ndim != 3 or data.shape != (len(parts["outputs"]), len(parts["inputs"]), w.size):
+        raise Corrupt(f"{where}: response shape {data.shape} does not match "
+                      f"{len(parts['outputs'])} outputs, {len(parts['inputs'])} inputs and "
+                      f"{w.size} frequencies")
+    return ct.frd(data, w, inputs=parts["inputs"], outputs=parts["outputs"], name=parts["name"])
 
 
 def _read_dataclass(grp, where: str):

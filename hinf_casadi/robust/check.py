@@ -40,20 +40,25 @@ import math
 import sys
 import time
 
-import control as ct
 import numpy as np
 
 from .. import _validate as v
+from .._deprecation import keywords_after_controller
+from ..design import design_inputs
 from ..exceptions import CertificateError, ParameterError
 from ..lft import as_controller, controller_matrices, stability_margin
-from ..models import ProofMassActuator, SDOFStructure, actual_system, vco_state_space
+from ..models import CONTROL_BAND_HZ, ProofMassActuator, actual_system, vco_state_space
+from ..structures import as_structure
 from ..uncertainty import ActuatorUncertainty
+from ._grid import box_grid, grid_sizes
 from .loop import build_affine_loop, loop_arrays
 from .margin import zero_exclusion_margin
+from .measured import frd_robustness
+from .passivity import passivity
 from .performance import PERF_KEYS, perf_direct, perf_points, point_perf, worst_case
 from .report import RobustnessReport, readonly
 
-__all__ = ["robustness"]
+__all__ = ["robustness", "grid_sizes", "box_grid"]
 
 #: Grid points per chunk (bounds memory; one progress-bar step per chunk).
 _CHUNK = 2048
@@ -61,66 +66,6 @@ _CHUNK = 2048
 _PROGRESS_MIN_POINTS = 20000
 #: Grid points with ||Delta||_inf below (1 - this) alpha* must be stable.
 _CONSISTENCY_RTOL = 1e-3
-
-
-def grid_sizes(grid) -> tuple[int, int]:
-    """(n_k, n_c) from ``grid``: an int (both axes) or a pair of ints >= 2.
-
-    Parameters
-    ----------
-    grid : int or (int, int)
-        Grid points along Delta_k and Delta_c.
-
-    Returns
-    -------
-    tuple of int
-
-    Raises
-    ------
-    ParameterError
-        Not an int or a pair of ints, or fewer than 2 points along an axis.
-    """
-    if isinstance(grid, (int, np.integer)):
-        grid = (grid, grid)
-    try:
-        nk, nc = grid
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"grid = {grid!r}; allowed: an int or a pair (n_k, n_c) of ints >= 2") from None
-    out = []
-    for name, n in (("grid[0] (points along Delta_k)", nk), ("grid[1] (points along Delta_c)", nc)):
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-            raise ParameterError(f"{name} = {n!r}; allowed: an int >= 2")
-        if n < 2:
-            raise ParameterError(
-                f"{name} = {n!r}; allowed range: >= 2 (the grid always includes both edges "
-                "and the corners of the box; an empty grid has nothing to check)")
-        out.append(int(n))
-    return out[0], out[1]
-
-
-def box_grid(box: float, nk: int, nc: int) -> tuple:
-    """The grid over [-box, box]^2: its axes and its points, flattened.
-
-    Parameters
-    ----------
-    box : float
-        Half-width of the grid (normalized).
-    nk, nc : int
-        Points along Delta_k and Delta_c (both ends included).
-
-    Returns
-    -------
-    delta_k, delta_c : numpy.ndarray
-        The axes.
-    fk, fc : numpy.ndarray
-        Delta_k and Delta_c of the ``nk * nc`` points; point ``i * nc + j`` is
-        ``(delta_k[i], delta_c[j])``.
-    """
-    dks = np.linspace(-box, box, nk)
-    dcs = np.linspace(-box, box, nc)
-    DK, DC = np.meshgrid(dks, dcs, indexing="ij")
-    return dks, dcs, DK.ravel(), DC.ravel()
 
 
 def _check_box(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty, box: float):
@@ -159,16 +104,17 @@ def _poles_stats(lam):
     return re.max(axis=-1), zeta.min(axis=-1)
 
 
+@keywords_after_controller(("actuator", "uncertainty", "structure", "grid"))
 def robustness(
     controller,
+    *,
     actuator: ProofMassActuator | None = None,
     uncertainty: ActuatorUncertainty | None = None,
     structure=None,
     grid=(41, 41),
-    *,
     vs=None,
     box: float = 1.0,
-    band=(50.0, 1000.0),
+    band=CONTROL_BAND_HZ,
     refine: bool = True,
     progress: bool | None = None,
 ) -> RobustnessReport:
@@ -185,10 +131,13 @@ def robustness(
         Nominal actuator (k_0n, c_0n).
     uncertainty : ActuatorUncertainty
         Maximum errors (k_e, c_e) of eq (10); they define the unit box.
-    structure : SDOFStructure or control.StateSpace, optional
-        Actual structure (SISO force -> acceleration at the actuator point);
-        ``None`` checks the design model, actuator + virtual structure
-        (eqs 6-8) with u = K a_v.
+    structure : optional
+        Actual structure, any form :func:`hinf_casadi.structures.as_structure`
+        accepts (force -> acceleration at the actuator point); ``None`` checks the
+        design model, actuator + virtual structure (eqs 6-8) with u = K a_v.
+        Measured data (an FRD or a MeasuredStructure) give the data-based
+        :class:`~hinf_casadi.robust.measured.FRDRobustnessReport` (no poles without a
+        model: zero exclusion per measured frequency and a Nyquist test instead).
     grid : int or (int, int)
         Number of grid points along Delta_k and Delta_c (each >= 2; the
         endpoints +-box are always included).
@@ -231,23 +180,17 @@ def robustness(
     >>> act = hc.ProofMassActuator.paper()
     >>> unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
     >>> K = ct.ss([[-1e3]], [[1.0]], [[-1e-5]], [[0.0]])  # a weak stable controller
-    >>> rep = hc.robustness(K, act, unc, vs=hc.VirtualStructure.paper(), grid=5)
+    >>> rep = hc.robustness(K, actuator=act, uncertainty=unc, vs=hc.VirtualStructure.paper(),
+    ...                     grid=5)
     >>> rep.certified, rep.stable.shape
     (True, (5, 5))
     """
     t_start = time.perf_counter()
-    from ..design import Design
-    from ..frd import as_structure, frd_robustness
-
-    structure = as_structure(structure)  # TransferFunction, PlateStructure -> StateSpace
-    if isinstance(structure, ct.FrequencyResponseData):  # measured FRF: data-based report
-        return frd_robustness(controller, actuator, uncertainty, structure, grid, box=box,
-                              band=band, refine=refine)
-    if isinstance(controller, Design) and controller.plant is not None:
-        p = controller.plant
-        actuator = p.actuator if actuator is None else actuator
-        uncertainty = p.uncertainty if uncertainty is None else uncertainty
-        vs = p.vs if vs is None else vs
+    structure = as_structure(structure)
+    if structure is not None and not structure.has_model:   # measured FRF: data-based
+        return frd_robustness(controller, actuator=actuator, uncertainty=uncertainty,
+                              structure=structure, grid=grid, box=box, band=band, refine=refine)
+    _, actuator, uncertainty, vs = design_inputs(controller, actuator, uncertainty, vs)
     K = controller_matrices(as_controller(controller, ninputs=1, noutputs=1))
     if not isinstance(actuator, ProofMassActuator):
         raise TypeError(f"actuator must be a ProofMassActuator, got {type(actuator).__name__}")
@@ -271,9 +214,6 @@ def robustness(
         model_ol = None
         band_hz = None
     else:
-        if not isinstance(structure, (SDOFStructure, ct.StateSpace)):
-            raise TypeError("structure must be an SDOFStructure, a control.StateSpace or None, "
-                            f"got {type(structure).__name__}")
         actual_system(structure, actuator)  # validates the structure (SISO, continuous)
 
         def model(dk, dc):
@@ -380,9 +320,8 @@ def robustness(
 
     shape = (nk, nc)
     t0 = time.perf_counter()
-    from .passivity import passivity as _passivity
-
-    passive = _passivity(as_controller(controller, ninputs=1, noutputs=1), actuator, uncertainty)
+    passive = passivity(as_controller(controller, ninputs=1, noutputs=1), actuator=actuator,
+                        uncertainty=uncertainty)
     t_passive = time.perf_counter() - t0
 
     return RobustnessReport(

@@ -33,6 +33,19 @@ beta(w) = L0 / (|Lk| + |Lc|) (the inf-norm distance to a line), and the passivit
 margin is beta* = inf_w beta(w), found on a dense grid with bounded Brent
 refinement of every local minimum plus the exact limits w -> 0
 (L -> K'(0) k + (m0 - K(0)) c) and w -> inf (L -> m0 C_K B_K + (m0 - D_K) c).
+
+**Passivity at s -> infinity.** Re Z_a(j w) >= 0 on the axis is not enough: as
+s -> infinity, Z_a(s) -> D_K s (the feed-through K(inf) = D_K acts as a mass of D_K kg
+at the attachment point), and a positive-real Z_a needs a nonnegative residue there.
+D_K < 0 is an *active negative mass*: on a point mass M < |D_K| the total mass of the
+loop is negative and a real closed-loop pole lies in the right half-plane, whatever
+the damping. So beta* = 0 whenever D_K < -:data:`FEEDTHROUGH_TOL` kg, and every
+passivity statement of the package covers the whole frequency axis, infinity
+included. The claim "stable on every passive structure" rests on: K stable and
+D_K >= 0; the structure LTI and passive; Re Z_a(j w) >= 0 at every w (for the
+sampled controller of a DSP, Re Z_s(j w) >= the deficit d(w) of
+:mod:`hinf_casadi.robust.sampled`); "stable" meaning no pole in Re s > 0, with a
+strict inequality somewhere giving asymptotic stability.
 The *worst added damping* over the box at a frequency is the minimum of a
 harmonic function of q = k + j w c over a rectangle: it lies on the boundary, and
 on each edge Re Z_a is a ratio of a linear and a quadratic function of the edge
@@ -44,18 +57,45 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import control as ct
 import numpy as np
 from scipy import optimize
 
 from .. import _validate as v
+from .._deprecation import keywords_after_controller
+from .._result import Result
+from ..design import design_inputs
 from ..exceptions import ParameterError
 from ..lft import as_controller, balance_states, controller_matrices, is_stable
-from ..models import ProofMassActuator, SDOFStructure
+from ..models import DAMPING_BAND_HZ, ProofMassActuator
+from ..structures import ModelStructure, SDOFStructure
 from ..uncertainty import ActuatorUncertainty
 from .margin import refine_local_minima
 from .report import readonly
 
-__all__ = ["PassivityReport", "passivity", "actuator_impedance", "added_damping_bounds"]
+
+def point_mass(mass_kg: float) -> ModelStructure:
+    """A free point mass as a structure: accelerance 1/M, impedance M s (N s/m).
+
+    Parameters
+    ----------
+    mass_kg : float
+        M in kg (> 0).
+
+    Returns
+    -------
+    ModelStructure
+    """
+    M = v.positive("mass_kg", mass_kg, "kg")
+    return ModelStructure(ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+                                [[1.0 / M]], inputs=["f"], outputs=["a_1"]),
+                          label=f"point mass {M:.3g} kg")
+
+__all__ = ["PassivityReport", "passivity", "actuator_impedance", "added_damping_bounds",
+           "FEEDTHROUGH_TOL", "point_mass"]
+
+#: a feed-through below -FEEDTHROUGH_TOL kg is an active negative mass: not passive
+FEEDTHROUGH_TOL = 1e-9
 
 #: grid points per decade for the margin and the damping curve
 _PER_DECADE = 200
@@ -63,7 +103,9 @@ _PER_DECADE = 200
 _N_REFINE = 12
 
 
-def actuator_impedance(controller, actuator: ProofMassActuator, frequency_hz) -> np.ndarray:
+@keywords_after_controller(("actuator", "frequency_hz"))
+def actuator_impedance(controller, *, actuator: ProofMassActuator | None = None,
+                       frequency_hz) -> np.ndarray:
     """Driving-point impedance Z_a(j w) of the actuator + controller, in N s/m.
 
     Z_a = m0 s (K s^2 + c0 s + k0) / (m0 s^2 + c0 s + k0) (module docstring): the
@@ -75,8 +117,8 @@ def actuator_impedance(controller, actuator: ProofMassActuator, frequency_hz) ->
     ----------
     controller : control.StateSpace, control.TransferFunction or Design
         SISO, u [N] = K a [m/s^2] (positive feedback).
-    actuator : ProofMassActuator
-        The actual actuator.
+    actuator : ProofMassActuator, optional
+        The actual actuator (default: a Design's nominal actuator).
     frequency_hz : float or array_like
         Frequencies in Hz (> 0).
 
@@ -89,10 +131,14 @@ def actuator_impedance(controller, actuator: ProofMassActuator, frequency_hz) ->
     --------
     >>> import control as ct, hinf_casadi as hc
     >>> act = hc.ProofMassActuator.paper()
-    >>> z = hc.actuator_impedance(ct.ss([], [], [], [[0.0]]), act, 1e4)  # passive actuator
+    >>> z = hc.actuator_impedance(ct.ss([], [], [], [[0.0]]), actuator=act, frequency_hz=1e4)
     >>> round(float(z.real[0]), 3)  # -> c0 well above the suspension mode
     1.186
     """
+    _, actuator, _, _ = design_inputs(controller, actuator)
+    if not isinstance(actuator, ProofMassActuator):
+        raise ParameterError(f"actuator = {actuator!r}; allowed: a ProofMassActuator (pass "
+                             "actuator=..., or a Design whose plant carries it)")
     K = as_controller(controller, ninputs=1, noutputs=1)
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
@@ -245,17 +291,19 @@ def _worst_on_box(Kj, w, actuator, uncertainty, box):
     return best, arg
 
 
-def added_damping_bounds(controller, actuator, uncertainty, frequency_hz, box: float = 1.0):
+@keywords_after_controller(("actuator", "uncertainty", "frequency_hz", "box"))
+def added_damping_bounds(controller, *, actuator=None, uncertainty=None, frequency_hz,
+                         box: float = 1.0):
     """Nominal and worst-case (over the box) added damping Re Z_a(j w), in N s/m.
 
     Parameters
     ----------
     controller : control.StateSpace, control.TransferFunction or Design
         SISO, u = K a (positive feedback).
-    actuator : ProofMassActuator
-        Nominal actuator (k_0n, c_0n).
-    uncertainty : ActuatorUncertainty
-        Maximum errors (k_e, c_e) of eq (10).
+    actuator : ProofMassActuator, optional
+        Nominal actuator (k_0n, c_0n); default: a Design's.
+    uncertainty : ActuatorUncertainty, optional
+        Maximum errors (k_e, c_e) of eq (10); default: a Design's.
     frequency_hz : array_like
         Frequencies in Hz (> 0).
     box : float
@@ -268,6 +316,7 @@ def added_damping_bounds(controller, actuator, uncertainty, frequency_hz, box: f
     worst_point : numpy.ndarray
         (Delta_k, Delta_c) of the minimum, shape (nf, 2).
     """
+    _, actuator, uncertainty, _ = design_inputs(controller, actuator, uncertainty)
     K = as_controller(controller, ninputs=1, noutputs=1)
     _check_actuator(actuator, uncertainty)
     box = v.positive("box", box)
@@ -284,7 +333,7 @@ def added_damping_bounds(controller, actuator, uncertainty, frequency_hz, box: f
 
 
 @dataclass(frozen=True, eq=False)
-class PassivityReport:
+class PassivityReport(Result):
     """Passivity margin beta* and the damping the actuator adds, over the actuator box.
 
     Attributes
@@ -342,12 +391,24 @@ class PassivityReport:
     timings: dict = field(default_factory=dict)
     local_minima: tuple = ()
 
+    _plotter = "plot_passivity"
+
     @property
     def certified(self) -> bool:
         """beta* >= 1: stable on every (strictly) passive structure for the whole box."""
         return bool(self.margin >= 1.0)
 
-    def min_added_damping(self, band_hz=(100.0, 1000.0), worst: bool = True) -> float:
+    @property
+    def feedthrough_kg(self) -> float:
+        """The controller's feed-through D_K = K(inf) in kg (an added mass where >= 0)."""
+        return float(controller_matrices(self.controller)[3][0, 0])
+
+    @property
+    def negative_mass(self) -> bool:
+        """D_K < -FEEDTHROUGH_TOL kg: an active negative mass, not passive at s -> inf."""
+        return self.feedthrough_kg < -FEEDTHROUGH_TOL
+
+    def min_added_damping(self, band_hz=DAMPING_BAND_HZ, worst: bool = True) -> float:
         """Minimum over a band of the (worst-case) added damping, N s/m, refined exactly.
 
         Parameters
@@ -369,6 +430,11 @@ class PassivityReport:
         """For which structures the loop is proven stable, in words."""
         if not self.controller_stable:
             return "controller unstable: not passive (no structure-independent guarantee)"
+        if self.negative_mass:
+            return (f"not passive at high frequency: the feed-through D_K = "
+                    f"{self.feedthrough_kg:.3g} kg is an active negative mass (Z_a -> D_K s as "
+                    f"s -> inf), which destabilizes a point mass lighter than "
+                    f"{-self.feedthrough_kg:.3g} kg")
         if self.certified:
             return ("passive over the whole actuator box: stable on every passive structure "
                     f"(beta* = {self.margin:.4g})")
@@ -382,12 +448,14 @@ class PassivityReport:
     def summary(self) -> str:
         """One line: beta*, the verdict and the minimum worst-case damping in 100-1000 Hz."""
         return (f"beta* = {self.margin:.6g}: {self.verdict()}; worst-case added damping in "
-                f"100-1000 Hz >= {self.min_added_damping((100.0, 1000.0)):.4g} N s/m")
+                f"100-1000 Hz >= {self.min_added_damping(DAMPING_BAND_HZ):.4g} N s/m")
 
-    def destabilizing_structure(self, damping_scale: float = 0.5) -> SDOFStructure | None:
-        """A passive SDOF structure that the loop destabilizes, or None when passive.
+    def destabilizing_structure(self, damping_scale: float = 0.5):
+        """A passive structure that the loop destabilizes, or None when passive.
 
-        At the critical frequency w0 of the actuator at the box point where
+        With a negative feed-through (D_K < 0) it is a free point mass of |D_K| / 2 kg
+        (the loop's total mass at high frequency is negative). Otherwise, at the
+        critical frequency w0 of the actuator at the box point where
         Re Z_a(j w0) is most negative, a grounded SDOF structure with mobility
         Y = s / (m s^2 + c s + k) and 1 / Y(j w0) = -Z_a(j w0) puts a closed-loop
         pole on the imaginary axis (v = Y f / (1 + Y Z_a)); with ``damping_scale``
@@ -400,10 +468,12 @@ class PassivityReport:
 
         Returns
         -------
-        SDOFStructure or None
-            Mass chosen so that the structure's own natural frequency is w0.
+        SDOFStructure, ModelStructure (a point mass) or None
+            SDOF mass chosen so that the structure's own natural frequency is w0.
         """
         scale = v.in_range("damping_scale", damping_scale, 0.0, 1.0, lo_open=True, hi_open=True)
+        if self.negative_mass:
+            return point_mass(-0.5 * self.feedthrough_kg)
         if self.certified and self.controller_stable:
             return None
         i = int(np.argmin(self.worst_added_damping))
@@ -414,7 +484,7 @@ class PassivityReport:
         act = ProofMassActuator(self.actuator.mass,
                                 self.actuator.stiffness + dk * self.uncertainty.stiffness,
                                 self.actuator.damping + dc * self.uncertainty.damping)
-        za = actuator_impedance(self.controller, act, f0)[0]
+        za = actuator_impedance(self.controller, actuator=act, frequency_hz=f0)[0]
         w0 = 2 * math.pi * f0
         # 1/Y = c + (k - m w0^2) / (j w0) = -Z_a: c = -Re Z_a, k - m w0^2 = w0 Im Z_a
         c = -za.real * scale
@@ -428,7 +498,9 @@ def _band_minimum(K, actuator, uncertainty, f1, f2, worst=True):
     K = as_controller(K, ninputs=1, noutputs=1)
 
     def curve(f):
-        nom, wst, _ = added_damping_bounds(K, actuator, uncertainty, f)
+        nom, wst, _ = added_damping_bounds(
+            K, actuator=actuator, uncertainty=uncertainty, frequency_hz=f
+        )
         return wst if worst else nom
 
     f = np.geomspace(f1, f2, max(64, int(_PER_DECADE * math.log10(f2 / f1))))
@@ -448,14 +520,16 @@ def _band_minimum(K, actuator, uncertainty, f1, f2, worst=True):
     return best_y, best_f
 
 
-def passivity(controller, actuator: ProofMassActuator | None = None,
-              uncertainty: ActuatorUncertainty | None = None, *,
+@keywords_after_controller(("actuator", "uncertainty"))
+def passivity(controller, *, actuator: ProofMassActuator | None = None,
+              uncertainty: ActuatorUncertainty | None = None,
               frequency_hz=None) -> PassivityReport:
     """Passivity margin beta* of the actuator + controller over the actuator box (exact).
 
     beta* >= 1 certifies that the loop is stable on every passive structure for every
-    actuator with |Delta_k|, |Delta_c| <= 1 (eq 10); see the module docstring for the
-    physics and why the computation is exact.
+    actuator with |Delta_k|, |Delta_c| <= 1 (eq 10), the limit s -> infinity included
+    (D_K >= 0); see the module docstring for the physics and why the computation is
+    exact.
 
     Parameters
     ----------
@@ -486,16 +560,15 @@ def passivity(controller, actuator: ProofMassActuator | None = None,
     >>> import control as ct, hinf_casadi as hc
     >>> act = hc.ProofMassActuator.paper()
     >>> unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-    >>> hc.passivity(ct.ss([], [], [], [[0.0]]), act, unc).margin   # the bare actuator
+    >>> hc.passivity(ct.ss([], [], [], [[0.0]]), actuator=act, uncertainty=unc).margin
     2.0
+    >>> hc.passivity(ct.ss([], [], [], [[-0.5]]), actuator=act, uncertainty=unc).margin
+    0.0
     """
     import time
 
     t0 = time.perf_counter()
-    plant = getattr(controller, "plant", None)
-    if plant is not None:
-        actuator = plant.actuator if actuator is None else actuator
-        uncertainty = plant.uncertainty if uncertainty is None else uncertainty
+    _, actuator, uncertainty, _ = design_inputs(controller, actuator, uncertainty)
     if actuator is None:
         raise ParameterError("actuator = None; passivity needs the ProofMassActuator (pass "
                                "actuator=..., or a Design whose plant carries one)")
@@ -508,7 +581,9 @@ def passivity(controller, actuator: ProofMassActuator | None = None,
     limit = box_limit(actuator, uncertainty)
     f_out = (np.logspace(0.0, 5.0, 1001) if frequency_hz is None
              else np.atleast_1d(np.asarray(frequency_hz, dtype=float)))
-    nominal, worst, arg = added_damping_bounds(K, actuator, uncertainty, f_out)
+    nominal, worst, arg = added_damping_bounds(
+        K, actuator=actuator, uncertainty=uncertainty, frequency_hz=f_out
+    )
 
     def beta_at(w):
         Kj = _kjw(K, w)
@@ -517,8 +592,13 @@ def passivity(controller, actuator: ProofMassActuator | None = None,
     crit = (math.nan, math.nan)
     f_crit = math.nan
     minima = []
+    d_k = float(controller_matrices(K)[3][0, 0])
     if not k_stable:
         beta, method = 0.0, "controller unstable: not passive"
+    elif d_k < -FEEDTHROUGH_TOL:
+        beta, f_crit, crit = 0.0, math.inf, (0.0, 0.0)
+        method = (f"feed-through D_K = {d_k:.6g} kg < 0: Z_a -> D_K s as s -> inf, an active "
+                  "negative mass; not passive at any box scaling")
     else:
         w = _grid(K, actuator, uncertainty)
         b = beta_at(w)

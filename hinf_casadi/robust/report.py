@@ -8,7 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._deprecation import deprecated_alias
-from ..models import ProofMassActuator, describe_structure
+from .._result import Result
+from ..models import ProofMassActuator
+from ..structures import describe_structure
 from ..uncertainty import ActuatorUncertainty
 
 __all__ = ["RobustnessReport"]
@@ -23,7 +25,7 @@ def readonly(a):
     return a
 
 
-class BoxReportMixin:
+class BoxReportMixin(Result):
     """Shared part of the reports over the actuator-error box (eq 10).
 
     For frozen report dataclasses with the fields ``actuator``, ``uncertainty``,
@@ -146,9 +148,10 @@ class RobustnessReport(BoxReportMixin):
         Nominal actuator (k_0n, c_0n).
     uncertainty : ActuatorUncertainty
         Maximum errors (k_e, c_e).
-    structure : SDOFStructure or control.StateSpace or None
-        Actual structure, or ``None`` for the design model (actuator +
-        virtual structure, u = K a_v).
+    structure : Structure or None
+        Actual structure (:func:`hinf_casadi.structures.as_structure` of what was
+        given), or ``None`` for the design model (actuator + virtual structure,
+        u = K a_v).
     affine_residual : float
         Largest relative deviation found when verifying the rank-one model.
     crossing_residual : float
@@ -237,21 +240,4 @@ class RobustnessReport(BoxReportMixin):
             head = f"robustly stable {box} on the {self.model}"
         return self._with_passivity(head)
 
-    def plot(self, ax=None, quantity=None):
-        """Heat-map over (ErK %, ErC %); see :func:`hinf_casadi.plot_robustness`.
-
-        Parameters
-        ----------
-        ax : matplotlib.axes.Axes, optional
-            Axes to draw into; a new figure is created if omitted.
-        quantity : {"reduction", "peak_ratio", "damping", "max_real_part"}, optional
-            Colour map; default ``"reduction"`` with an actual structure, else
-            ``"damping"``.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-        """
-        from ..plotting import plot_robustness
-
-        return plot_robustness(self, ax=ax, quantity=quantity)
+    _plotter = "plot_robustness"

@@ -9,8 +9,8 @@ designs and checks every point of a grid instead::
                    executor="processes", checkpoint="study.ckpt")
     front = hc.pareto(res, ["max:min_added_damping", "max:alpha_sdof", "min:design_order"],
                       bounds={"alpha_sdof": (1.0, None)})
-    fig = hc.plot_pareto(res, x="alpha_sdof", y="min_added_damping",
-                         reference=hc.reference_row())      # the paper's Controller 2
+    fig = hc.plotting.plot_pareto(res, x="alpha_sdof", y="min_added_damping",
+                         reference=hc.paper.reference_row())      # the paper's Controller 2
 
 Modules: :mod:`.spec` (axes, validation, points, seeds), :mod:`.checks` (what
 each row holds), :mod:`.worker` (one point), :mod:`.execute` (executors, dead
@@ -104,17 +104,18 @@ import sys
 import time
 from collections import OrderedDict
 
+from .._deprecation import moved_attribute
 from ..exceptions import warn
 from .checkpoint import Checkpoint
 from .checks import CheckContext, SweepCheck, SweepChecks, default_structures
 from .execute import Runner, resolve_executor
-from .pareto import pareto, reference_row
+from .pareto import pareto
 from .result import SweepResult, load_sweep
 from .spec import AXES, SweepSpec
 from .worker import STATUSES, TIMING_COLUMNS, PointTask
 
 __all__ = ["sweep", "SweepResult", "SweepChecks", "SweepCheck", "CheckContext", "pareto",
-           "reference_row", "load_sweep", "default_structures", "AXES", "STATUSES",
+           "load_sweep", "default_structures", "AXES", "STATUSES",
            "TIMING_COLUMNS"]
 
 #: largest batch of designs of one plant sent to a worker at once
@@ -285,3 +286,7 @@ def _shown(x):
     from .spec import _label
 
     return x if isinstance(x, (int, float, bool, str)) or x is None else _label(x)
+
+
+def __getattr__(name):
+    return moved_attribute(__name__, name, {"reference_row": "hinf_casadi.paper"})

@@ -29,8 +29,8 @@ import os
 import uuid
 import warnings
 
+from .._atomic import atomic_write
 from ..exceptions import ArchiveError, HinfCasadiWarning, ParameterError
-from ..io.atomic import atomic_write
 
 __all__ = ["Checkpoint", "read_rows", "default_format"]
 
@@ -166,7 +166,7 @@ def read_rows(folder: str) -> tuple:
             got = reader(file)
         except ImportError:
             raise ParameterError(f"{file!r} is Parquet: install pyarrow to read it "
-                                 "(pip install pyarrow)") from None
+                                 "(pip install 'hinf_casadi[parquet]')") from None
         except Exception as exc:  # noqa: BLE001 -- a damaged file: its points are redone
             warnings.warn(f"sweep checkpoint: {file!r} is unreadable ({type(exc).__name__}: "
                           f"{exc}); its points will be computed again", HinfCasadiWarning,

@@ -39,7 +39,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .. import _validate as v
+from ..analysis import peak_reduction, stability_survey
 from ..exceptions import ParameterError
+from ..models import CONTROL_BAND_HZ, DAMPING_BAND_HZ
+from ..robust import passivity, robustness
+from ..structures import PlateStructure, SDOFStructure, as_structure, random_chain_structures
+from ..uncertainty import ActuatorUncertainty
 
 __all__ = ["SweepChecks", "SweepCheck", "CheckContext", "default_structures", "error_tag"]
 
@@ -47,17 +52,12 @@ _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
 def _plate_twin():
-    """HOOK: the plate twin of Section 5 (force -> acceleration at the actuator point).
+    """The plate twin of Section 5 (:meth:`PlateStructure.paper`).
 
-    ``hinf_casadi.plate.PlateStructure.paper()`` as a ``control.StateSpace`` when
-    that module exists, else ``None``. :data:`PLATE_BY_DEFAULT` makes it a default
-    structure (``plate``) of every sweep; ``SweepChecks(plate=True)`` adds it to one.
+    :data:`PLATE_BY_DEFAULT` makes it a default structure (``plate``) of every sweep;
+    ``SweepChecks(plate=True)`` adds it to one.
     """
-    try:
-        from ..plate import PlateStructure
-    except ImportError:
-        return None
-    return PlateStructure.paper().system
+    return PlateStructure.paper()
 
 
 #: check the plate twin by default too (it doubles the time of the checks)
@@ -76,20 +76,10 @@ def default_structures(plate: bool | None = None) -> tuple:
     -------
     tuple of (str, structure)
 
-    Raises
-    ------
-    ParameterError
-        ``plate=True`` and this hinf_casadi has no plate twin.
     """
-    from ..models import SDOFStructure
-
     out = [("sdof", SDOFStructure.paper())]
     if PLATE_BY_DEFAULT if plate is None else plate:
-        twin = _plate_twin()
-        if twin is None:
-            raise ParameterError("plate = True: this hinf_casadi has no plate twin "
-                                 "(hinf_casadi.plate)")
-        out.append(("plate", twin))
+        out.append(("plate", _plate_twin()))
     return tuple(out)
 
 
@@ -199,8 +189,9 @@ class SweepChecks:
     reduction_band_hz : (float, float)
         Band of :func:`~hinf_casadi.peak_reduction` (default 50-1000 Hz).
     structures : tuple of (str, structure) or None
-        Named structures (SDOFStructure or control.StateSpace, force ->
-        acceleration at the actuator point); ``None``: :func:`default_structures`.
+        Named structures, any form :func:`hinf_casadi.structures.as_structure`
+        accepts (force -> acceleration at the actuator point; measured data give the
+        data-based figures); ``None``: :func:`default_structures`.
     plate : bool
         With ``structures=None``: add the plate twin (``plate``) to the SDOF object.
     extra : tuple of SweepCheck
@@ -211,17 +202,15 @@ class SweepChecks:
     passivity: bool = True
     reductions: bool = True
     survey: int = 20
-    band_hz: tuple = (100.0, 1000.0)
+    band_hz: tuple = DAMPING_BAND_HZ
     box: tuple = (0.5, 0.5)
     errors: tuple = ((0.0, 0.0), (0.5, -0.5))
-    reduction_band_hz: tuple = (50.0, 1000.0)
+    reduction_band_hz: tuple = CONTROL_BAND_HZ
     structures: tuple | None = None
     plate: bool = False
     extra: tuple = field(default_factory=tuple)
 
     def __post_init__(self):
-        from ..models import ProofMassActuator, actual_system
-
         for name in ("robustness", "passivity", "reductions", "plate"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"checks {name} = {getattr(self, name)!r}; allowed: "
@@ -253,7 +242,7 @@ class SweepChecks:
         object.__setattr__(self, "errors", tuple(errs))
         sts = default_structures(self.plate or None) if self.structures is None \
             else tuple(self.structures)
-        names = []
+        names, checked = [], []
         for item in sts:
             try:
                 name, st = item
@@ -264,13 +253,17 @@ class SweepChecks:
                 raise ParameterError(f"checks structure name {name!r}; allowed: lower-case "
                                      "letters, digits, '_' (not 'design')")
             try:
-                actual_system(st, ProofMassActuator.paper())
+                st = as_structure(st)
             except (TypeError, ParameterError) as exc:
                 raise ParameterError(f"checks structure {name!r}: {exc}") from None
+            if st is None:
+                raise ParameterError(f"checks structure {name!r} is None; allowed: a structure "
+                                     "(the design model is always checked, as 'design')")
             names.append(name)
+            checked.append((name, st))
         if len(set(names)) != len(names):
             raise ParameterError(f"checks structures repeat a name: {names}")
-        object.__setattr__(self, "structures", sts)
+        object.__setattr__(self, "structures", tuple(checked))
         extra = (self.extra,) if isinstance(self.extra, SweepCheck) else tuple(self.extra)
         for e in extra:
             if not isinstance(e, SweepCheck):
@@ -359,8 +352,6 @@ _SURVEY_CACHE: dict = {}
 
 
 def _survey_structures(n: int, seed: int) -> list:
-    from ..models import random_chain_structures
-
     key = (n, seed)
     if key not in _SURVEY_CACHE:
         _SURVEY_CACHE.clear()
@@ -370,11 +361,6 @@ def _survey_structures(n: int, seed: int) -> list:
 
 def run_checks(design, plant, inputs: dict, checks: SweepChecks, survey_seed: int) -> tuple:
     """Compute the checks' columns for one design: ``(values, first error text or "")``."""
-    from ..analysis import peak_reduction, stability_survey
-    from ..robust import robustness
-    from ..robust.passivity import passivity
-    from ..uncertainty import ActuatorUncertainty
-
     act, vs = plant.actuator, plant.vs
     box = ActuatorUncertainty.fraction(act, *checks.box)
     out = {c: (None if t == "int" else math.nan) for c, t in checks.columns()}
@@ -390,17 +376,18 @@ def run_checks(design, plant, inputs: dict, checks: SweepChecks, survey_seed: in
     if checks.robustness:
         def rob():
             for name, st in checks.structures:
-                rep = robustness(design, act, box, st, grid=(3, 3), refine=False,
-                                 progress=False)
+                rep = robustness(design, actuator=act, uncertainty=box, structure=st,
+                                 grid=(3, 3), refine=False, progress=False)
                 reports.setdefault("passivity", rep.passivity)
                 out[f"alpha_{name}"] = float(rep.margin)
-            rep = robustness(design, act, box, None, grid=3, vs=vs, progress=False)
+            rep = robustness(design, actuator=act, uncertainty=box, grid=3, vs=vs,
+                             progress=False)
             out["alpha_design"] = float(rep.margin)
 
         guarded("robustness", rob)
     if checks.passivity:
         def pas():
-            rep = reports.get("passivity") or passivity(design, act, box)
+            rep = reports.get("passivity") or passivity(design, actuator=act, uncertainty=box)
             out["beta"] = float(rep.margin)
             out["min_added_damping"] = float(rep.min_added_damping(checks.band_hz))
 
@@ -409,7 +396,7 @@ def run_checks(design, plant, inputs: dict, checks: SweepChecks, survey_seed: in
         def red():
             for name, st in checks.structures:
                 for erk, erc in checks.errors:
-                    r = peak_reduction(st, act.with_errors(erk, erc), design,
+                    r = peak_reduction(design, structure=st, actuator=act.with_errors(erk, erc),
                                        band=checks.reduction_band_hz)
                     tag = error_tag(erk, erc)
                     out[f"{name}_reduction_db_{tag}"] = float(r.reduction_db)
@@ -418,8 +405,8 @@ def run_checks(design, plant, inputs: dict, checks: SweepChecks, survey_seed: in
         guarded("reductions", red)
     if checks.survey:
         def sur():
-            s = stability_survey(design, act, box, _survey_structures(checks.survey,
-                                                                      survey_seed))
+            s = stability_survey(design, actuator=act, uncertainty=box,
+                                 structures=_survey_structures(checks.survey, survey_seed))
             out["n_unstable"], out["n_loops"] = int(s.n_unstable), int(s.n_loops)
 
         guarded("survey", sur)

@@ -85,6 +85,8 @@ def canon(x):
     if isinstance(x, np.ndarray):
         return {"ndarray": hashlib.blake2b(np.ascontiguousarray(x, dtype=float).tobytes(),
                                            digest_size=16).hexdigest(), "shape": list(x.shape)}
+    if hasattr(x, "system") and type(x).__name__ == "ModelStructure":
+        return canon(x.system)   # a wrapped model hashes as the model itself
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
         return {"type": type(x).__qualname__,
                 **{f.name: canon(getattr(x, f.name)) for f in dataclasses.fields(x)}}

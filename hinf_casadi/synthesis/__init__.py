@@ -24,7 +24,18 @@ from ..exceptions import ParameterError
 from ..plant import as_plant
 from .assumptions import AssumptionReport, check_assumptions, require_regular
 from .lmi import lmi_synthesis
+from .reduction import BalancedTruncation, balanced_truncation, balanced_truncation_report
 from .regularize import regularize
+from .requirements import (
+    AddedDamping,
+    Hinf,
+    MaxPoleFrequency,
+    Passivity,
+    Requirement,
+    RequirementResult,
+    RobustStability,
+    StrictlyProper,
+)
 from .riccati import riccati_synthesis
 
 __all__ = [
@@ -35,6 +46,17 @@ __all__ = [
     "regularize",
     "riccati_synthesis",
     "synthesize",
+    "BalancedTruncation",
+    "balanced_truncation",
+    "balanced_truncation_report",
+    "Requirement",
+    "RequirementResult",
+    "Hinf",
+    "RobustStability",
+    "Passivity",
+    "AddedDamping",
+    "MaxPoleFrequency",
+    "StrictlyProper",
 ]
 
 #: keyword options of each full-order path

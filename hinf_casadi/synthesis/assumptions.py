@@ -200,7 +200,7 @@ def check_assumptions(plant: GeneralizedPlant) -> AssumptionReport:
     --------
     >>> import hinf_casadi as hc
     >>> act, vs = hc.ProofMassActuator.paper(), hc.VirtualStructure.paper()
-    >>> rep = hc.check_assumptions(hc.generalized_plant(act, vs))  # Controller 1
+    >>> rep = hc.synthesis.check_assumptions(hc.generalized_plant(act, vs))  # Controller 1
     >>> rep.regular, len(rep.p21_jw_zeros)
     (False, 2)
     """

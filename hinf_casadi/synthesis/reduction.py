@@ -337,7 +337,7 @@ def balanced_truncation_report(controller, order: int, *, scaling=None) -> Balan
     Examples
     --------
     >>> import control as ct
-    >>> from hinf_casadi import balanced_truncation_report
+    >>> from hinf_casadi.synthesis import balanced_truncation_report
     >>> K = ct.ss(ct.tf([1.0, 3.0], [1.0, 3.0, 2.0]) + ct.tf([1.0], [1.0, -1.0]))
     >>> r = balanced_truncation_report(K, 2)
     >>> r.n_unstable, r.order, r.hankel_singular_values.size
@@ -409,9 +409,9 @@ def balanced_truncation(controller, order: int, *, scaling=None) -> ct.StateSpac
     Examples
     --------
     >>> import hinf_casadi as hc
-    >>> g = hc.reference_plant("paper_controller2")
+    >>> g = hc.paper.reference_plant("paper_controller2")
     >>> d = hc.synthesize(g)                      # full order: 8 states
-    >>> K4 = hc.balanced_truncation(d.controller, 4, scaling=g)
+    >>> K4 = hc.synthesis.balanced_truncation(d.controller, 4, scaling=g)
     >>> K4.nstates, round(hc.certify(g, K4).gamma / d.gamma, 3)
     (4, 1.002)
     """

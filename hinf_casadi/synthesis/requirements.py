@@ -40,7 +40,11 @@ import numpy as np
 from .. import _validate as v
 from ..exceptions import ParameterError
 from ..lft import as_controller, controller_matrices
-from ..models import describe_structure, valid_band
+from ..models import DAMPING_BAND_HZ, ProofMassActuator, actual_system, valid_band
+from ..norms import certify
+from ..robust import passivity, robustness
+from ..robust.passivity import _band_minimum
+from ..structures import as_structure, describe_structure
 from ..uncertainty import ActuatorUncertainty
 
 __all__ = [
@@ -243,8 +247,6 @@ class Hinf(Requirement):
 
     def value(self, controller, plant):
         """Certified gamma (:func:`hinf_casadi.certify`)."""
-        from ..norms import certify
-
         return certify(plant, controller).gamma, "hinf_norm of the closed loop (certified)"
 
 
@@ -256,9 +258,10 @@ class RobustStability(_BoxRequirement):
     ----------
     margin : float
         As a constraint: alpha* >= margin (1: the whole box).
-    structure : SDOFStructure or control.StateSpace, optional
-        Check on this structure (force -> acceleration at the actuator point)
-        instead of the design model (actuator + virtual structure).
+    structure : optional
+        Check on this structure (any form with a model that
+        :func:`hinf_casadi.structures.as_structure` accepts) instead of the design
+        model (actuator + virtual structure).
     uncertainty : ActuatorUncertainty, optional
         The box; default the plant's.
     """
@@ -272,9 +275,9 @@ class RobustStability(_BoxRequirement):
     def __post_init__(self):
         object.__setattr__(self, "margin", v.positive("RobustStability margin", self.margin))
         if self.structure is not None:
-            from ..models import ProofMassActuator, actual_system
-
-            actual_system(self.structure, ProofMassActuator.paper())  # validates its type
+            st = as_structure(self.structure)
+            actual_system(st, ProofMassActuator.paper())  # validates: a model, SISO
+            object.__setattr__(self, "structure", st)
 
     @property
     def name(self):
@@ -284,10 +287,9 @@ class RobustStability(_BoxRequirement):
 
     def value(self, controller, plant):
         """alpha* by zero exclusion (:func:`hinf_casadi.robustness`)."""
-        from ..robust import robustness
-
-        rep = robustness(controller, plant.actuator, self._box_of(plant), self.structure,
-                         grid=(3, 3), vs=plant.vs, refine=False, progress=False)
+        rep = robustness(controller, actuator=plant.actuator, uncertainty=self._box_of(plant),
+                         structure=self.structure, grid=(3, 3), vs=plant.vs, refine=False,
+                         progress=False)
         return rep.margin, f"robustness(): {rep.margin_method}, on the {rep.model}"
 
 
@@ -318,9 +320,7 @@ class Passivity(_BoxRequirement):
 
     def value(self, controller, plant):
         """beta* (:func:`hinf_casadi.passivity`)."""
-        from ..robust.passivity import passivity
-
-        rep = passivity(controller, plant.actuator, self._box_of(plant))
+        rep = passivity(controller, actuator=plant.actuator, uncertainty=self._box_of(plant))
         return rep.margin, f"passivity(): {rep.method}"
 
 
@@ -338,7 +338,7 @@ class AddedDamping(_BoxRequirement):
         The box; default the plant's.
     """
 
-    band_hz: tuple = (100.0, 1000.0)
+    band_hz: tuple = DAMPING_BAND_HZ
     at_least: float | None = None
     uncertainty: ActuatorUncertainty | None = None
     unit = "N s/m"
@@ -372,8 +372,6 @@ class AddedDamping(_BoxRequirement):
 
     def value(self, controller, plant):
         """Exact worst case over the box, minimum over the band with refinement."""
-        from ..robust.passivity import _band_minimum
-
         val, _ = _band_minimum(controller, plant.actuator, self._box_of(plant), *self.band_hz)
         return val, "closed-form minimum over the box boundary, refined minimum over the band"
 

@@ -754,7 +754,7 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
     Examples
     --------
     >>> import hinf_casadi as hc
-    >>> plant = hc.reference_plant("ncf_unstable")
+    >>> plant = hc.paper.reference_plant("ncf_unstable")
     >>> d = hc.synthesize(plant, order=0)
     >>> round(d.gamma, 4), d.stable, d.order
     (2.6131, True, 0)

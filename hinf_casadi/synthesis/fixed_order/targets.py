@@ -84,7 +84,7 @@ def _damping_minima(K, actuator, box, band_hz) -> list:
 
     f1, f2 = band_hz
     f = np.geomspace(f1, f2, max(64, int(200 * math.log10(f2 / f1))))
-    y = added_damping_bounds(K, actuator, box, f)[1]
+    y = added_damping_bounds(K, actuator=actuator, uncertainty=box, frequency_hz=f)[1]
     idx = [i for i in range(f.size) if (i == 0 or y[i] <= y[i - 1])
            and (i == f.size - 1 or y[i] <= y[i + 1])]
     out = []
@@ -93,9 +93,15 @@ def _damping_minima(K, actuator, box, band_hz) -> list:
         best = (float(f[i]), float(y[i]))
         if hi > lo:
             r = optimize.minimize_scalar(
-                lambda x: float(added_damping_bounds(K, actuator, box, [math.exp(x)])[1][0]),
-                bounds=(math.log(lo), math.log(hi)), method="bounded",
-                options={"xatol": 1e-10})
+                lambda x: float(
+                    added_damping_bounds(
+                        K, actuator=actuator, uncertainty=box, frequency_hz=[math.exp(x)]
+                    )[1][0]
+                ),
+                bounds=(math.log(lo), math.log(hi)),
+                method="bounded",
+                options={"xatol": 1e-10},
+            )
             if r.fun < best[1]:
                 best = (math.exp(float(r.x)), float(r.fun))
         out.append(best)
@@ -383,7 +389,7 @@ class Targets:
         w0 = self.scaling.time_scale
         act = self.plant.actuator
         if self.pas is not None:
-            rep = passivity(K, act, self.pas_box)
+            rep = passivity(K, actuator=act, uncertainty=self.pas_box)
             values["pas"] = rep.margin
             if rep.margin < claim["pas"] * (1 - TARGET_RTOL) - 1e-12:
                 # every local minimum below the claim, worst first
@@ -399,12 +405,22 @@ class Targets:
                    if val < d + TIGHTEN * max(abs(d), 1.0)]
             if minima[0][1] < d - TARGET_RTOL * max(abs(d), 1.0) and low:
                 fs = [f for f, _ in low[:N_DMP_REFINE // 4]]
-                _, _, where = added_damping_bounds(K, act, self.dmp_box, fs)
+                _, _, where = added_damping_bounds(
+                    K, actuator=act, uncertainty=self.dmp_box, frequency_hz=fs
+                )
                 new["dmp"] = [(2 * math.pi * f / w0, float(p[0]), float(p[1]))
                               for f, p in zip(fs, where, strict=True)]
         if self.rs is not None:
-            rep = robustness(K, act, self.rs_box, self.rs.structure, grid=(2, 2),
-                             vs=self.plant.vs, refine=False, progress=False)
+            rep = robustness(
+                K,
+                actuator=act,
+                uncertainty=self.rs_box,
+                structure=self.rs.structure,
+                grid=(2, 2),
+                vs=self.plant.vs,
+                refine=False,
+                progress=False,
+            )
             values["rs"] = rep.margin
             m = self.rs.margin
             f = rep.critical_frequency_hz
@@ -527,13 +543,21 @@ class RequirementSolver(StartSolver):
         if tg.spec.objective == "passivity":
             from ...robust.passivity import passivity
 
-            return -passivity(K, tg.plant.actuator, tg.pas_box).margin
+            return -passivity(K, actuator=tg.plant.actuator, uncertainty=tg.pas_box).margin
         from ...robust.passivity import added_damping_bounds
 
         w0 = tg.scaling.time_scale
-        vals = [float(added_damping_bounds(K, tg.plant.actuator, tg.dmp_box,
-                                           [w * w0 / (2 * math.pi)])[1][0])
-                for w, _dk, _dc in self.dmp[:4 * N_DMP_FREQ:4]]
+        vals = [
+            float(
+                added_damping_bounds(
+                    K,
+                    actuator=tg.plant.actuator,
+                    uncertainty=tg.dmp_box,
+                    frequency_hz=[w * w0 / (2 * math.pi)],
+                )[1][0]
+            )
+            for w, _dk, _dc in self.dmp[: 4 * N_DMP_FREQ : 4]
+        ]
         dref = tg.act[ACT_FIELDS.index("dref")]
         return -min(vals) / dref
 
