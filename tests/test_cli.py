@@ -682,7 +682,7 @@ def test_bench_writes_under_the_current_folder(tmp_path, monkeypatch, capsys):
 
 
 def test_bench_passes_exit_status_and_relative_out(tmp_path, monkeypatch, capsys):
-    from hinf_casadi import benchmark
+    from hinf_casadi.paper import benchmark
 
     seen = {}
 

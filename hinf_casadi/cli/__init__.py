@@ -183,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", parents=[common], help="full-order vs reduced-order benchmark",
                        description="The full-order vs balanced-truncation vs fixed-order "
-                       "benchmark (hinf_casadi.benchmark; the same flags as "
+                       "benchmark (hinf_casadi.paper.benchmark; the same flags as "
                        "benchmarks/full_vs_reduced.py).")
     add_bench_arguments(p, default_out="bench_results", json_flag=False)
     p.set_defaults(func=commands.cmd_bench)

@@ -582,7 +582,7 @@ def _table2_text(rows) -> str:
 
 
 def cmd_bench(args, ctx):
-    """``bench``: the full-order vs reduced-order benchmark (:mod:`hinf_casadi.benchmark`)."""
+    """``bench``: the full-order vs reduced-order benchmark (:mod:`hinf_casadi.paper.benchmark`)."""
     from ..paper import benchmark
 
     benchmark.validate_args(args)

@@ -41,7 +41,7 @@ def as_structure(structure, *, name: str | None = None) -> Structure | None:
     >>> import control as ct
     >>> from hinf_casadi.structures import as_structure
     >>> st = as_structure(ct.tf([1.0, 0.0, 0.0], [1.2, 10.95, 1e6]))  # the SDOF object
-    >>> type(st).__name__, round(float(st.impedance(145.3).real[0]), 6)   # Re Z_s = c_1
+    >>> type(st).__name__, round(float(st.impedance(145.3).real), 6)   # Re Z_s = c_1
     ('ModelStructure', 10.95)
     """
     if structure is None or isinstance(structure, Structure):
