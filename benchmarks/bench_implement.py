@@ -42,6 +42,9 @@ import argparse
 import os
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _out import add_out_arguments, out_dir  # noqa: E402
+
 
 def _pin_threads(argv):
     n = "1"
@@ -115,7 +118,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="fewer sweep points and repeats")
-    ap.add_argument("--out", default="benchmarks/results")
+    add_out_arguments(ap)
     ap.add_argument("--blas-threads", default="1",
                     help="BLAS threads (default 1; 'default' leaves the library's choice)")
     args = ap.parse_args(argv)
@@ -229,7 +232,7 @@ def main(argv=None) -> int:
         new = _report(name, out)
         lines += new
         print("\n".join(new), flush=True)
-    os.makedirs(args.out, exist_ok=True)
+    args.out = str(out_dir(args))
     stem = Path(args.out) / ("bench_implement_quick" if args.quick else "bench_implement")
     with open(f"{stem}.json", "w", encoding="utf-8") as fh:
         json.dump(_strict(doc), fh, indent=2, allow_nan=False)

@@ -64,6 +64,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _out import add_out_arguments, out_dir  # noqa: E402
+
 AXES = {
     "order": [0, 1, 2, 3, 4],
     "Q": [0.08, 0.16, 0.32, 0.64, 1.28],
@@ -369,7 +372,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="24 designs (smoke run)")
     ap.add_argument("--workers", type=int, default=2, help="processes / Dask workers")
-    ap.add_argument("--out", default=os.path.join("benchmarks", "results"))
+    add_out_arguments(ap)
     ap.add_argument("--scheduler", help="also run on this Dask scheduler (tcp://HOST:8786)")
     ap.add_argument("--skip-kill", action="store_true", help="skip the kill-and-resume run")
     ap.add_argument("--repeats", type=int, default=1,
@@ -389,7 +392,7 @@ def main(argv=None) -> int:
             setattr(hc, name, getattr(sw, name))
     warnings.simplefilter("ignore", hc.HinfCasadiWarning)   # order 0 warns; rows record it
     axes = _axes(args.quick)
-    os.makedirs(args.out, exist_ok=True)
+    args.out = str(out_dir(args))
     stem = "bench_sweep_quick" if args.quick else "bench_sweep"
     t0 = time.perf_counter()
     executors, serial, procs = run_executors(hc, axes, args.workers, args.scheduler,

@@ -20,7 +20,8 @@ loop rebuilt from the controller, with a stability check. The best published
 static values are cited with their source; "none found" where the stored
 literature gave none (values are never invented).
 
-Output: ``benchmarks/results/compleib[_quick].json`` and ``.md``. Seeded
+Output: ``compleib[_quick].json`` and ``.md`` in ``--out`` (default ``./bench_out``;
+``--update-results`` writes the committed ``benchmarks/results/``). Seeded
 (``--seed``); the times depend on the machine and its load (the load average is
 recorded). BLAS threads are limited to one (set before numpy is imported): on
 this 2-core machine, shared with other jobs, threaded BLAS made the Riccati
@@ -44,6 +45,9 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ThreadPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _out import add_out_arguments, out_dir  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -336,7 +340,8 @@ def main(argv=None):
                     help="per problem (all its orders and the LMI), s")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--lmi-max-nx", type=int, default=20)
-    ap.add_argument("--out", default=None, help="output stem in benchmarks/results/")
+    ap.add_argument("--stem", default=None, help="output file stem (default compleib[_quick])")
+    add_out_arguments(ap)
     a = ap.parse_args(argv)
     sys.path.insert(0, str(HERE))
     import compleib_data as cd
@@ -364,8 +369,8 @@ def main(argv=None):
            "published": {k: [list(v) for v in vals] for k, vals in PUBLISHED.items()},
            "results": results}
     doc["summary"] = summarize(results, a.orders)
-    stem = a.out or ("compleib_quick" if a.quick else "compleib")
-    RESULTS.mkdir(exist_ok=True)
+    stem = a.stem or ("compleib_quick" if a.quick else "compleib")
+    results_dir = out_dir(a)
 
     def clean(x):
         if isinstance(x, float) and not math.isfinite(x):
@@ -376,10 +381,10 @@ def main(argv=None):
             return [clean(v) for v in x]
         return x
 
-    (RESULTS / f"{stem}.json").write_text(json.dumps(clean(doc), indent=1) + "\n")
-    (RESULTS / f"{stem}.md").write_text(markdown(doc))
+    (results_dir / f"{stem}.json").write_text(json.dumps(clean(doc), indent=1) + "\n")
+    (results_dir / f"{stem}.md").write_text(markdown(doc))
     print(json.dumps(clean(doc["summary"]), indent=1))
-    print(f"total {doc['total_wall_s']:.1f} s; wrote {RESULTS / stem}.json/.md")
+    print(f"total {doc['total_wall_s']:.1f} s; wrote {results_dir / stem}.json/.md")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -41,6 +42,9 @@ from pathlib import Path
 import numpy as np
 
 import hinf_casadi as hc
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _out import add_out_arguments, out_dir  # noqa: E402
 
 BAND = (100.0, 1000.0)
 KINDS = ("gamma", "robust", "passive")
@@ -191,10 +195,9 @@ def main(argv=None) -> int:
     ap.add_argument("--structures", type=int, default=200,
                     help="random passive structures of the Monte-Carlo check (default 200)")
     ap.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results"),
-                    help="output folder")
+    add_out_arguments(ap)
     args = ap.parse_args(argv)
-    out = Path(args.out)
+    out = out_dir(args)
     out.mkdir(parents=True, exist_ok=True)
     res = run(args)
     md = markdown(res)

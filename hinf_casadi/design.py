@@ -9,14 +9,18 @@ import control as ct
 import numpy as np
 
 from ._deprecation import deprecated_alias
+from ._result import Result
 from .plant import GeneralizedPlant
 
 __all__ = ["Design", "design_inputs"]
 
 
 @dataclass(frozen=True, eq=False)
-class Design:
+class Design(Result):
     """A synthesized controller with its independent certificate.
+
+    A :class:`~hinf_casadi._result.Result`: ``summary()``, ``to_dict()`` and ``plot()``
+    (the controller's Bode plot).
 
     Attributes
     ----------
@@ -78,6 +82,8 @@ class Design:
     settings: dict = field(default_factory=dict)
     warnings: tuple = ()
     requirements: tuple = ()
+
+    _plotter = "plot_controller_bode"
 
     def __post_init__(self):
         # name the controller's signals after the plant's measurements and controls

@@ -206,7 +206,7 @@ def _start(H, s, fixed_A):
 
 def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float | None = None,
                       mass_std: float = 0.0, force_constant: bool = False, band=None,
-                      confidence: float = 0.95) -> ActuatorFit:
+                      confidence: float = 0.95, max_rms_residual: float = 0.3) -> ActuatorFit:
     """Identify m0, k0, c0 (and a force constant) of a proof-mass actuator from its FRF.
 
     Parameters
@@ -229,6 +229,11 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
         Use only frequencies in this band (Hz); default all.
     confidence : float
         Level of the intervals, in (0, 1).
+    max_rms_residual : float
+        Largest rms relative residual |fitted / measured - 1| accepted (default 0.3,
+        i.e. 30 %; measurement noise of a few percent gives about the noise level). A
+        larger residual means the FRF is not of the stated kind -- a structure's FRF
+        (several modes) or a different quantity -- and raises.
 
     Returns
     -------
@@ -238,7 +243,8 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
     ------
     ParameterError
         Bad data (non-increasing frequencies, NaN, wrong shape), too few points, a
-        parameter that the FRF cannot determine, or an FRF that does not look like the kind.
+        parameter that the FRF cannot determine, or an FRF that does not look like the kind
+        (rms relative residual above ``max_rms_residual``).
 
     Examples
     --------
@@ -301,6 +307,7 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
             "its high-frequency level); do not pass mass=, or pass force_constant=True when "
             "the input is a command in V or A")
     m_given = None if mass is None else v.positive("mass", mass, "kg")
+    max_rms_residual = v.positive("max_rms_residual", max_rms_residual, "1")
     mass_std = v.nonnegative("mass_std", mass_std, "kg")
     fixed_A = 1.0 if (kind == "blocked_force" and not force_constant) else None
     s = 1j * w
@@ -375,30 +382,24 @@ def identify_actuator(frd, kind: str = "free_mass_acceleration", *, mass: float 
     act = ProofMassActuator(params["mass"], params["stiffness"], params["damping"])
     fitted = _model(phi, s, fixed_A)
     res = fitted / H - 1.0
+    rms = float(np.sqrt(np.mean(np.abs(res) ** 2)))
+    if not rms <= max_rms_residual:
+        raise ParameterError(
+            f"the FRF is not a {kind!r} FRF of a proof-mass actuator: the best fit leaves an "
+            f"rms relative residual of {rms:.3g} (max_rms_residual = {max_rms_residual:g}); "
+            "a structure's FRF or another quantity (check kind=, the units and the band)")
     return ActuatorFit(
         actuator=act, kind=kind, parameters=params, intervals=intervals,
         standard_errors=errors, confidence=float(confidence),
         force_constant=params.get("force_constant"),
         mass_source="identified" if m_given is None else "given",
         frequency_hz=f.copy(), measured=H.copy(), fitted=fitted, residuals=res,
-        rms_residual=float(np.sqrt(np.mean(np.abs(res) ** 2))), dof=int(dof), covariance=cov)
+        rms_residual=rms, dof=int(dof), covariance=cov)
 
 
-def actuator_from_fits(fits) -> ProofMassActuator:
-    """Nominal actuator of one or several fits: mid-range of the interval union of k and c.
-
-    The mass is the mean of the fitted masses (eq (10) has no mass error; a warning is
-    issued when the fits' mass intervals do not overlap).
-
-    Parameters
-    ----------
-    fits : ActuatorFit or sequence of ActuatorFit
-
-    Returns
-    -------
-    ProofMassActuator
-    """
-    return nominal_from_fits(fits)
+#: nominal actuator of one or several fits: mid-range of the union of their k and c
+#: intervals, mean fitted mass (the box itself is :func:`uncertainty_from_fits`)
+actuator_from_fits = nominal_from_fits
 
 
 def uncertainty_from_fits(fits, nominal: ProofMassActuator | None = None, *,

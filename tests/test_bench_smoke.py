@@ -148,8 +148,8 @@ def test_bad_arguments_return_2(bench, tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
-def test_wrapper_writes_to_benchmarks_results_by_default(bench, monkeypatch, capsys):
-    """The script writes to benchmarks/results; the package's default is ./bench_results."""
+def test_wrapper_leaves_the_committed_results_alone_by_default(bench, monkeypatch, capsys):
+    """./bench_out by default; benchmarks/results only with --update-results."""
     seen = {}
 
     def fake_execute(args, *, command=None, progress=None):
@@ -158,8 +158,10 @@ def test_wrapper_writes_to_benchmarks_results_by_default(bench, monkeypatch, cap
 
     monkeypatch.setattr(benchmark, "execute", fake_execute)
     assert bench.main(["--quick"]) == 0
+    assert seen["out"] == Path("bench_out") and seen["command"][1:] == ["--quick"]
+    assert bench.main(["--quick", "--update-results"]) == 0
     assert seen["out"] == SCRIPT.parent / "results"
-    assert seen["command"][1:] == ["--quick"]
+    assert bench.main(["--update-results", "--out", "x"]) == 2
     assert benchmark.build_parser().parse_args([]).out == "bench_results"
     capsys.readouterr()
 

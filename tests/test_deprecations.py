@@ -91,7 +91,8 @@ def test_old_positional_forms_warn_and_give_the_same_result():
     with pytest.deprecated_call(match="closed_loop"):
         old = hc.closed_loop(sdof, act, K)
     np.testing.assert_array_equal(old.A, hc.closed_loop(K, structure=sdof, actuator=act).A)
-    with pytest.raises(TypeError, match="multiple values for actuator"):
+    with pytest.raises(TypeError, match="multiple values for actuator"), \
+            pytest.deprecated_call():
         hc.passivity(K, act, actuator=act)
 
 

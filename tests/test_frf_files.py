@@ -262,3 +262,20 @@ def test_load_structure_rejects(tmp_path):
     with pytest.raises(hc.ParameterError, match="neither an FRF file"):
         load_structure(path)
     assert os.path.exists(path)
+
+
+def test_csv_header_unit_contradicting_the_data_raises(tmp_path):
+    """An accelerance written under a mobility header is refused, naming both quantities."""
+    sd = hc.SDOFStructure.paper()
+    f = np.geomspace(5.0, 5e3, 400)
+    acc = sd.accelerance(f)
+    path = tmp_path / "wrong_unit.csv"
+    rows = ["frequency [Hz], real [(m/s)/N], imag [(m/s)/N]"]
+    rows += [f"{fi:.17g}, {h.real:.17g}, {h.imag:.17g}" for fi, h in zip(f, acc, strict=True)]
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(hc.ParameterError, match=r"states mobility.*look like an accelerance"):
+        hc.io.read_frf_csv(path)
+    # the same data under the right header read back to the model within 1e-12
+    path.write_text("\n".join([rows[0].replace("(m/s)/N", "(m/s^2)/N"), *rows[1:]]) + "\n")
+    got = hc.io.read_frf_csv(path)
+    np.testing.assert_allclose(got.frdata[0, 0], acc, rtol=1e-12)

@@ -175,3 +175,17 @@ def test_fit_plot_and_summary(actuator):
     assert any("(m/s^2)/N" in s for s in labels) and any("[deg]" in s for s in labels)
     assert "[Hz]" in fig.axes[-1].get_xlabel()
     assert "95% intervals" in fit.summary()
+
+
+def test_a_structure_frf_is_not_an_actuator_fit():
+    """The plate twin's driving-point accelerance is refused by the residual check."""
+    from hinf_casadi.structures import PlateStructure
+
+    plate = PlateStructure.paper(n_modes=6)
+    f = np.geomspace(20.0, 2e3, 400)
+    data = ct.frd(plate.accelerance(f), 2 * np.pi * f)
+    with pytest.raises(hc.ParameterError, match="rms relative residual"):
+        identify_actuator(data, "free_mass_acceleration")
+    with pytest.raises(hc.ParameterError, match="max_rms_residual"):
+        identify_actuator(_data(hc.ProofMassActuator.paper(), "free_mass_acceleration"),
+                          max_rms_residual=0.0)

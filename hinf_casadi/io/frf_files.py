@@ -46,6 +46,7 @@ import numpy as np
 from .._atomic import atomic_write
 from ..exceptions import ParameterError
 from ..structures import as_structure, validate_frd
+from ..structures.kind import SLOPE_TOL_DATA, classify_slopes, frf_slopes
 from .h5codec import Corrupt, read
 
 __all__ = ["read_frf_csv", "write_frf_csv", "read_uff58", "write_uff58", "save_frf_h5",
@@ -97,6 +98,24 @@ def _frf_unit(text: str):
 
 def _to_accelerance(power, scale, w, h):
     return h * scale * (1j * w) ** power
+
+
+def _check_stated_quantity(path, line, w, h, quantity, unit_text):
+    """Raise when the data, as read, clearly measure another quantity than the header says.
+
+    The end slopes of the raw values are classified (:func:`frf_kind`); a clear match
+    with a different quantity (e.g. an accelerance under a ``(m/s)/N`` header) is an
+    error, since converting it would silently give a wrong structure.
+    """
+    if quantity == "accelerance":   # nothing converted: validate_frd checks the result
+        return
+    lo, hi = frf_slopes(w / (2 * math.pi), h)
+    kind = classify_slopes(lo, hi, SLOPE_TOL_DATA)
+    if kind == "unclear" or kind.startswith(quantity):
+        return
+    raise _err(path, line, 2, f"the header states {quantity} ({unit_text}), but the data "
+                              f"look like an {kind.split(' (')[0]} (end slopes {lo:+.0f} and "
+                              f"{hi:+.0f} dB/decade); fix the unit in the header")
 
 
 def _finish(path, w, h, name, where=None):
@@ -235,6 +254,7 @@ def read_frf_csv(path, *, name: str | None = None) -> ct.FrequencyResponseData:
             raise _err(path, rows[r][0], 2, f"negative magnitude {vals[r, 1]!r}")
         h = mag * np.exp(1j * vals[:, 2] * pscale)
     power, scale, quantity = unit
+    _check_stated_quantity(path, hln, w, h, quantity, parsed[1][1])
     h = _to_accelerance(power, scale, w, h)
     stem = os.path.splitext(os.path.basename(path))[0]
     where = f"{path} (stated: {quantity} in {parsed[1][1]})"
