@@ -5,6 +5,8 @@
 * :mod:`.performance` -- in-band peaks and reductions at many box points;
 * :mod:`.check` -- :func:`robustness`, the grid and the worst case;
 * :mod:`.passivity` -- the exact passivity margin beta* and the added damping Re Z_a;
+* :mod:`.sampled` -- the certificate of the impedance as implemented on a DSP chain
+  (:func:`sampled_passivity`, the deficit curve d(f));
 * :mod:`.measured` -- the data-based margin on a measured FRF;
 * :mod:`.report` -- :class:`RobustnessReport`, the result.
 """
@@ -19,7 +21,8 @@ from .passivity import (
     point_mass,
 )
 from .report import RobustnessReport
+from .sampled import DeficitCheck, SampledPassivityReport, sampled_passivity
 
 __all__ = ["RobustnessReport", "FRDRobustnessReport", "PassivityReport", "robustness",
            "passivity", "frd_robustness", "actuator_impedance", "added_damping_bounds",
-           "point_mass"]
+           "point_mass", "SampledPassivityReport", "DeficitCheck", "sampled_passivity"]
