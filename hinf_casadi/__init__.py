@@ -50,7 +50,14 @@ from .models import (
 )
 from .norms import certify, hinf_norm
 from .plant import GeneralizedPlant, generalized_plant
-from .robust import PassivityReport, RobustnessReport, actuator_impedance, passivity, robustness
+from .robust import (
+    PassivityReport,
+    RobustnessReport,
+    SampledPassivityReport,
+    actuator_impedance,
+    passivity,
+    robustness,
+)
 from .sampling import Butterworth, Sampled
 from .structures import PlateStructure, SDOFStructure, Structure, as_structure, chain_structure
 from .sweeps import pareto, sweep
@@ -96,6 +103,7 @@ __all__ = [
     "RobustnessReport",
     "passivity",
     "PassivityReport",
+    "SampledPassivityReport",
     "actuator_impedance",
     "closed_loop",
     "peak_reduction",

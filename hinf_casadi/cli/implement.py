@@ -10,8 +10,11 @@
     hinf-casadi implement FILE --sweep [--fs-min 2000] [--fs-max 100000] [--points 25]
                                [--out DIR]
 
-Prints alpha* of the sampled loop (on the design model, or with ``--sdof`` the
-paper's SDOF object of Section 4.1), beta* (continuous time), the reduction
+Prints the verdict of the controller as implemented (the sampled-passivity
+certificate: "stable on every passive structure whose driving-point damping is at
+least d(f)", with the floor of ``--structure-damping``), alpha* of the sampled loop
+(with ``--sdof`` on the paper's SDOF object of Section 4.1, the verdict; else on the
+design model, for information), beta* (continuous time), the reduction
 at the SDOF peak and the losses against continuous time; with ``--sweep`` a
 table over fs, the lowest fs that keeps alpha* >= 1 and, with ``--out``, the
 plot of alpha* against fs. Exit code 0 when the sampled loop is certified
@@ -72,6 +75,11 @@ def add_parser(subparsers, parents=()):
     p.add_argument("--sdof", action="store_true",
                    help="certify on the paper's SDOF object (Section 4.1) instead of the "
                    "design model")
+    p.add_argument("--structure-damping", type=float, default=0.0, metavar="NS_PER_M",
+                   help="the floor of the sampled-passivity verdict: driving-point damping "
+                   "(N s/m) the structure is assumed to bring (default 0)")
+    p.add_argument("--floor-above", type=float, metavar="HZ",
+                   help="the floor applies above this frequency only (default: everywhere)")
     p.add_argument("--quantize", action="append", choices=("q15", "q31"),
                    help="also report fixed-point coefficients (repeatable)")
     p.add_argument("--fast-modes", choices=FAST_MODE_POLICIES, default="residualize",
@@ -204,7 +212,9 @@ def cmd_implement(args, ctx=None):
         return (0 if math.isfinite(sw.lowest_fs_hz) else 1), to_json(payload), text
 
     impl = implement(d, args.fs, prewarp_hz=args.prewarp, quantize=args.quantize,
-                     simulate=not args.no_simulate, **common)
+                     simulate=not args.no_simulate,
+                     structure_damping_ns_per_m=args.structure_damping,
+                     floor_above_hz=args.floor_above, **common)
     from ..robust.passivity import passivity
 
     beta = passivity(impl.continuous_controller, actuator=d.plant.actuator, uncertainty=unc).margin
@@ -223,15 +233,20 @@ def cmd_implement(args, ctx=None):
     lines = [f"{args.file}: {d.summary()}", f"box: from {source}", impl.summary(),
              f"  beta* (passivity, continuous time, the DSP not included) = {beta:.6g}"]
     verdict = ("certified" if impl.certified else "NOT certified") + \
-        f" on a DSP at {impl.fs:g} Hz ({impl.model})"
+        f" on a DSP at {impl.fs:g} Hz" + (f" ({impl.model})" if impl.structure is not None
+                                          else " (as implemented, model-free)")
     if lost:
         verdict += "; quantized coefficients lose stability: " + ", ".join(lost)
+    lines.append(f"as implemented: {impl.passivity.verdict()}")
     lines.append(f"verdict: {verdict}")
     lines += [f"wrote {f}" for f in files] + refused
     from ..dsp.export import json_document
 
+    pas = impl.passivity
     payload = {"file": str(args.file), "implementation": json_document(impl), "beta": beta,
-               "certified": impl.certified, "files": files, "refused": refused}
+               "certified": impl.certified, "verdict": impl.verdict(),
+               "max_deficit_ns_per_m": pas.max_deficit_ns_per_m(),
+               "beta_star_s": pas.margin, "files": files, "refused": refused}
     code = 0 if impl.certified and not lost and not refused else 1
     return code, to_json(payload), "\n".join(lines)
 

@@ -21,7 +21,8 @@ from ..design import Design
 from ..exceptions import HinfCasadiWarning, ParameterError, warn
 from ..lft import as_controller, controller_matrices, is_stable, lft_matrices
 from ..models import CONTROL_BAND_HZ, ProofMassActuator, VirtualStructure, actual_system
-from ..sampling import FILTER_POSITIONS, Butterworth
+from ..robust.sampled import sampled_passivity
+from ..sampling import FILTER_POSITIONS, Butterworth, Sampled
 from ..structures import SDOFStructure, as_structure, describe_structure
 from ..uncertainty import ActuatorUncertainty
 from . import certificate as cert
@@ -253,6 +254,9 @@ class Implementation(Result):
         Format name -> :class:`QuantizationReport` (always ``"float32"``).
     simulation : BoxSimulation or None
         The time-simulation cross-check at the nine box points.
+    passivity_report : SampledPassivityReport or None
+        The certificate of the implemented driving-point impedance
+        (:attr:`passivity`); None only inside :func:`sweep_fs`.
     provenance : str
         Where the controller came from (design summary, package version).
     warnings : tuple of str
@@ -300,6 +304,7 @@ class Implementation(Result):
     sos_error: float
     quantization: dict = field(default_factory=dict)
     simulation: BoxSimulation | None = None
+    passivity_report: object = None
     provenance: str = ""
     warnings: tuple = ()
     timings: dict = field(default_factory=dict)
@@ -312,8 +317,58 @@ class Implementation(Result):
 
     @property
     def certified(self) -> bool:
-        """alpha* >= 1 on the sampled loop (by the ray search) with a stable nominal loop."""
+        """The main verdict holds over the whole actuator box.
+
+        With a structure: alpha* >= 1 on its sampled loop (by the ray search) with a
+        stable nominal loop. Without one (a model-free design): beta*_s >= 1, i.e. the
+        implemented impedance's deficit stays at or below the assumed floor
+        (:attr:`passivity`).
+        """
+        if self.structure is None:
+            return bool(self.passivity_report is not None and self.passivity_report.certified)
         return bool(self.nominal_stable and self.margin >= 1.0)
+
+    @property
+    def passivity(self):
+        """The certificate of the implemented driving-point impedance on this chain.
+
+        A :class:`~hinf_casadi.robust.SampledPassivityReport`: the deficit curve d(f)
+        (the damping a structure must have of its own for the loop to be stable),
+        beta*_s against the assumed floor, ``check(structure)`` and ``verdict()``.
+        It needs no structure model: it is the verdict of a model-free design.
+        """
+        if self.passivity_report is None:
+            raise ParameterError("this Implementation was made without the sampled-passivity "
+                                 "certificate (inside sweep_fs); allowed: one from implement()")
+        return self.passivity_report
+
+    @property
+    def dsp(self) -> Sampled:
+        """The chain as a :class:`~hinf_casadi.Sampled` (rate, delay, filter, method)."""
+        return Sampled(self.fs, delay_samples=self.delay_samples, antialias=self.antialias,
+                       filter_position=self.filter_position, method=self.method,
+                       prewarp_hz=self.prewarp_hz, fast_modes=self.fast_modes)
+
+    def verdict(self) -> str:
+        """The main verdict in one sentence.
+
+        Without a structure, the implemented impedance's verdict
+        (:meth:`SampledPassivityReport.verdict`); with one, alpha* of its sampled loop
+        and whether its own damping meets the deficit curve.
+
+        Returns
+        -------
+        str
+        """
+        if self.structure is None:
+            return self.passivity.verdict() if self.passivity_report is not None else \
+                "no sampled-passivity certificate"
+        text = (f"on the {self.model}: alpha* = {_fmt_margin(self.margin)} on the sampled loop"
+                f" ({'certified' if self.certified else 'NOT certified'} over the box)")
+        if self.passivity_report is not None:
+            chk = self.passivity_report.check(self.structure)
+            text += f"; its own damping against the deficit curve: {chk.status}"
+        return text
 
     @property
     def margin_loss(self) -> float:
@@ -355,13 +410,18 @@ class Implementation(Result):
             f"fs = {self.fs:g} Hz, {self.method}{pw}, delay {self.delay_samples} sample(s), "
             f"{filt}; controller order {self.controller.nstates} in {self.n_sections} "
             f"biquad(s) (SOS error {self.sos_error:.2g})",
-            f"alpha* (sampled loop, {self.model}) = {_fmt_margin(self.margin)}"
+            *([f"verdict: {self.verdict()}"] if self.passivity_report is not None else []),
+            *([f"  {self.passivity_report.summary()}"] if self.passivity_report is not None
+              else []),
+            ("  for information, not the loop that runs: " if self.structure is None else "")
+            + f"alpha* (sampled loop, {self.model}) = {_fmt_margin(self.margin)}"
             + (f" at {self.critical_frequency_hz:.4g} Hz, (dk, dc) = "
                f"({self.critical_point[0]:.4g}, {self.critical_point[1]:.4g})"
                if math.isfinite(self.margin) and self.margin > 0 else "")
             + ("" if self.nominal_stable else " (nominal sampled loop UNSTABLE, spectral "
                f"radius {self.nominal_spectral_radius:.6g})")
-            + f"; {'certified' if self.certified else 'NOT certified'} (ray search)",
+            + (f"; {'certified' if self.certified else 'NOT certified'} (ray search)"
+               if self.structure is not None else " (ray search)"),
             f"  continuous time: alpha* = {_fmt_margin(self.margin_continuous)} (exact, no "
             f"DSP; loss {self.margin_loss:+.4g}); estimate with delays "
             f"{_fmt_margin(self.margin_estimate)} ({self.estimate_error:+.4g} vs sampled)",
@@ -394,9 +454,12 @@ class Implementation(Result):
         overwrite : bool
             Replace an existing file.
         force : bool
-            Write even when the float32 coefficients lose stability or the nominal
-            sampled loop is unstable (the header then carries a warning comment);
-            otherwise those raise. A loop that is stable but not certified
+            Write even when the float32 coefficients lose stability or, with a
+            structure, its nominal sampled loop is unstable (the header then carries a
+            warning comment); otherwise those raise. A model-free implementation
+            (``structure=None``) is never refused for its design model's loop: the
+            header carries the sampled-passivity verdict, the assumed floor and the
+            chain. A loop that is stable but not certified
             (alpha* < 1) is written, marked NOT CERTIFIED.
 
         Returns
@@ -646,8 +709,15 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
               structure=None, actuator=None, uncertainty=None, vs=None,
               fast_modes: str = "residualize", quantize=None, band=CONTROL_BAND_HZ,
               reduction_structure=None, simulate: bool = True, n_rays: int = cert.N_RAYS,
-              seed: int = 0) -> Implementation:
-    """Discretize a controller for a DSP at ``fs`` and certify the sampled loop.
+              seed: int = 0, structure_damping_ns_per_m: float = 0.0,
+              floor_above_hz: float | None = None) -> Implementation:
+    """Discretize a controller for a DSP at ``fs`` and certify it as implemented.
+
+    Without a structure (a model-free design) the verdict is the certificate of the
+    implemented driving-point impedance (:attr:`Implementation.passivity`, see
+    :mod:`hinf_casadi.robust.sampled`): "stable on every passive structure whose
+    driving-point damping is at least d(f)". With a structure, alpha* of its exact
+    sampled loop over the actuator box.
 
     Parameters
     ----------
@@ -673,9 +743,11 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
         fundamental reduction do not depend on it (F commutes with the plant);
         the time simulation models it where it is.
     structure : None, SDOFStructure or control.StateSpace
-        The loop the certificate closes: ``None`` the design model (actuator +
-        virtual structure, y = a_v), else the actuator on this structure (force ->
-        acceleration at the actuator point, y = a_1).
+        ``None`` (model-free): the verdict is the sampled-passivity certificate, and
+        alpha* is computed on the design model (actuator + virtual structure, y = a_v)
+        for information only (that loop does not run). Else the actuator on this
+        structure (force -> acceleration at the actuator point, y = a_1): alpha* of
+        its sampled loop is the verdict.
     actuator : ProofMassActuator, optional
         Nominal actuator (default: the Design's).
     uncertainty : ActuatorUncertainty, optional
@@ -702,6 +774,12 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
         Rays of the alpha* search (a multiple of 8, >= 8; default 64).
     seed : int
         Seed of the simulation's random initial state.
+    structure_damping_ns_per_m : float
+        The floor of the sampled-passivity certificate: the driving-point damping
+        (N s/m, >= 0) the structure is assumed to bring (default 0: none). beta*_s is
+        the largest box scaling whose deficit stays at or below it.
+    floor_above_hz : float, optional
+        The floor applies only above this frequency (Hz); default every frequency.
 
     Returns
     -------
@@ -734,7 +812,8 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
                              actuator=actuator, uncertainty=uncertainty, vs=vs,
                              fast_modes=fast_modes, quantize=quantize, band=band,
                              reduction_structure=reduction_structure, simulate=simulate,
-                             n_rays=n_rays, seed=seed)
+                             n_rays=n_rays, seed=seed,
+                             floor=(structure_damping_ns_per_m, floor_above_hz))
     for note in notes:
         warn(note)
     return impl
@@ -742,7 +821,8 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
 
 def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, antialias,
                filter_position, structure, actuator, uncertainty, vs, fast_modes, quantize,
-               band, reduction_structure, simulate, n_rays, seed, light=False, cache=None):
+               band, reduction_structure, simulate, n_rays, seed, light=False, cache=None,
+               floor=(0.0, None)):
     t_all = time.perf_counter()
     timings = {}
     if antialias is _DEFAULT:
@@ -786,6 +866,19 @@ def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, a
                      "coefficients rounded to double lose digits; a lower fs or a "
                      "state-space realization is more accurate")
     timings["discretize"] = time.perf_counter() - t0
+
+    # --- the implemented impedance: the model-free verdict ------------------------------
+    t0 = time.perf_counter()
+    chain = Sampled(fs, delay_samples=delay, antialias=filt, filter_position=filter_position,
+                    method=method, prewarp_hz=prewarp_hz, fast_modes=fast_modes)
+    pas = None
+    if not light:
+        pas = sampled_passivity(Kd, chain, actuator=actuator, uncertainty=uncertainty,
+                                structure_damping_ns_per_m=floor[0], above_hz=floor[1])
+        if structure is None and not pas.certified:
+            notes.append("as implemented the controller is not passive over the actuator box: "
+                         + pas.verdict())
+    timings["passivity"] = time.perf_counter() - t0
 
     # --- continuous-time references (cached across a sweep) ------------------------------
     t0 = time.perf_counter()
@@ -896,7 +989,9 @@ def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, a
                          + " (to_c_header refuses float32 coefficients that do)")
     timings["quantization"] = time.perf_counter() - t0
 
-    if not rm.nominal_stable:
+    if structure is None:
+        pass  # the design model's loop is reported for information, not as a verdict
+    elif not rm.nominal_stable:
         notes.append(f"the sampled loop is unstable with the nominal actuator at fs = {fs:g} Hz "
                      f"(spectral radius {rm.nominal_radius:.6g} on the "
                      f"{describe_structure(structure)}): the design does not survive this DSP")
@@ -937,7 +1032,8 @@ def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, a
         reduction_db=float(red), reduction_continuous_db=float(red_ct),
         reduction_fast_modes_db=float(red_fast), peak_to_peak_db=float(p2p),
         peak_to_peak_continuous_db=float(p2p_ct), sos_error=float(sos_err),
-        quantization=quant, simulation=sim, provenance=provenance, warnings=tuple(notes),
+        quantization=quant, simulation=sim, passivity_report=pas, provenance=provenance,
+        warnings=tuple(notes),
         timings=timings)
     return impl, notes
 

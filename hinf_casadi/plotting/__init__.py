@@ -28,13 +28,14 @@ colour map (:func:`order_colors`). Legends sit outside the axes.
 
 from ._style import OPEN_LOOP_COLOR, design_color, order_colors, save_figure
 from .benchmark import plot_full_vs_reduced
-from .dsp import plot_margin_vs_fs
+from .dsp import plot_deficit, plot_margin_vs_fs
 from .frf import plot_controller_bode, plot_paper_frf, plot_transmissibility_curve
 from .identify import plot_actuator_fit
 from .robustness import plot_frd_robustness, plot_passivity, plot_robustness
 from .sweeps import plot_pareto
 
 __all__ = ["plot_controller_bode", "plot_paper_frf", "plot_transmissibility_curve",
-           "plot_robustness", "plot_frd_robustness", "plot_passivity", "plot_margin_vs_fs",
+           "plot_robustness", "plot_frd_robustness", "plot_passivity", "plot_deficit",
+           "plot_margin_vs_fs",
            "plot_pareto", "plot_actuator_fit", "plot_full_vs_reduced", "save_figure",
            "design_color", "order_colors", "OPEN_LOOP_COLOR"]

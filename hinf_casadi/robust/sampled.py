@@ -384,6 +384,44 @@ class SampledPassivityReport(Result):
                             checked_band_hz=(float(lo), float(hi)), uncovered_hz=uncovered,
                             phase_error_deg=math.degrees(phi), structure=st.describe())
 
+    def structure_damping(self, structure, *, phase_error_deg=None, n_points: int = 2000):
+        """A structure's own driving-point damping Re Z_s on this report's frequency range.
+
+        Parameters
+        ----------
+        structure : object
+            Any form :func:`hinf_casadi.structures.as_structure` accepts.
+        phase_error_deg : float, optional
+            Phase uncertainty (deg); default the structure's own or 0.
+        n_points : int
+            Log-spaced frequencies (the structure's resonances are added).
+
+        Returns
+        -------
+        frequency_hz, low, high : numpy.ndarray
+            Re Z_s (N s/m) at its worst and best within the phase error, where the
+            structure is known.
+        """
+        st = as_structure(structure)
+        if st is None:
+            raise ParameterError("structure = None; allowed: a structure model or a measured FRF")
+        if phase_error_deg is None:
+            phase_error_deg = getattr(st, "phase_error_deg", 0.0)
+        phi = math.radians(v.in_range("phase_error_deg", phase_error_deg, 0.0, 90.0))
+        lo, hi = st.frequency_range_hz
+        f0, f1 = max(self.frequency_hz[0], lo), min(self.frequency_hz[-1], hi)
+        if not f1 > f0:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        f = np.geomspace(f0, f1, v.integer("n_points", n_points, 2, None))
+        if st.has_model and st.state_space().nstates:
+            fp = np.abs(np.linalg.eigvals(np.asarray(st.state_space().A, dtype=float)).imag)
+            fp = fp / (2 * math.pi)
+            f = np.unique(np.concatenate([f, fp[(fp > f0) & (fp < f1)]]))
+        z = st.impedance(f)
+        mag, ang = np.abs(z), np.abs(np.angle(z))
+        return (f, mag * np.cos(np.minimum(math.pi, ang + phi)),
+                mag * np.cos(np.maximum(0.0, ang - phi)))
+
     # ------------------------------------------------------------------ words
     def assumptions(self) -> str:
         """What the verdict rests on, in one sentence."""
