@@ -263,17 +263,23 @@ def test_estimate_close_to_sampled_figure(impl4, impl_full):
         assert impl.critical_frequency_hz == pytest.approx(impl.estimate_frequency_hz, rel=1e-2)
 
 
-def test_design_model_window(d4):
+def test_design_model_window(d4, tmp_path):
     """On the design model the loop gain stays above 1 up to the 42 kHz virtual mode (|K P_v|
-    -> D_K / m_v ~ 8), so the sampled loop is stable only when the filter cuts it early."""
-    with pytest.warns(HinfCasadiWarning, match="sampled loop is unstable"):
+    -> D_K / m_v ~ 8), so the sampled loop is stable only when the filter cuts it early. That
+    loop does not run: a model-free implementation's verdict is the implemented impedance's,
+    and its export is not refused for the design model's loop."""
+    with pytest.warns(HinfCasadiWarning, match="not passive over the actuator box"):
         hi = implement(d4, FS, quantize=None, n_rays=16)
     assert hi.model == "design model" and hi.margin == 0.0 and not hi.nominal_stable
     assert hi.simulation.n_disagree == 0 and np.all(hi.simulation.verdict == "growing")
-    with pytest.raises(CertificateError, match="unstable with the nominal actuator"):
-        hi.to_c_header(os.devnull + "_never")
-    lo = implement(d4, 1400.0, quantize=None, n_rays=16, band=(50.0, 600.0))  # > 2 x 644 Hz
-    assert lo.certified and lo.margin < lo.margin_continuous
+    assert not hi.certified and hi.verdict() == hi.passivity.verdict()
+    assert "driving-point damping is at least d(f)" in hi.verdict()
+    path = hi.to_c_header(tmp_path / "k.h")
+    text = open(path, encoding="utf-8").read()
+    assert "Verdict (as implemented" in text and "Assumed floor" in text and "Chain: fs" in text
+    with pytest.warns(HinfCasadiWarning, match="not passive"):
+        lo = implement(d4, 1400.0, quantize=None, n_rays=16, band=(50.0, 600.0))  # > 2 x 644
+    assert lo.margin >= 1 and lo.margin < lo.margin_continuous
     assert lo.simulation.n_disagree == 0 and np.all(lo.simulation.agree)
 
 
@@ -517,6 +523,9 @@ def test_archive_codec_roundtrip(impl4, tmp_path):
     assert np.array_equal(back.controller.A, impl4.controller.A)
     assert back.quantization["q15"].shift == 1
     assert list(back.simulation.verdict) == list(impl4.simulation.verdict)
+    assert back.passivity.verdict() == impl4.passivity.verdict()
+    np.testing.assert_array_equal(back.passivity.deficit_ns_per_m,
+                                  impl4.passivity.deficit_ns_per_m)
 
 
 # ----------------------------------------------------------------------------- sweep, plot, CLI
@@ -552,13 +561,15 @@ def test_cli_implement(d4, tmp_path):
                               "--fs-max", "10000", "--points", "2"])
     code, payload, text = cmd_implement(args)
     assert code == 0 and payload["lowest_fs_hz"] == 3000.0 and "lowest fs keeping" in text
-    # the design model at 10 kHz: not certified, the header is refused (exit 1), no file
+    # model-free at 10 kHz: the implemented impedance's verdict (not certified against a
+    # floor of 0, exit 1), and the header is written with it
     args = parser.parse_args(["implement", str(path), "--no-simulate", "--header",
                               str(tmp_path / "dm.h")])
-    with pytest.warns(HinfCasadiWarning, match="unstable"):
+    with pytest.warns(HinfCasadiWarning, match="not passive"):
         code, payload, text = cmd_implement(args)
-    assert code == 1 and "NOT certified" in text and "C header not written" in text
-    assert not (tmp_path / "dm.h").exists()
+    assert code == 1 and "NOT certified" in text and "as implemented:" in text
+    assert "driving-point damping is at least d(f)" in payload["verdict"]
+    assert (tmp_path / "dm.h").exists() and payload["max_deficit_ns_per_m"] > 0
     assert parse_lpf("none") is None and parse_lpf("4,fs/4").cutoff_fraction == 0.25
     with pytest.raises(ParameterError, match="--lpf"):
         parse_lpf("4;2000")

@@ -54,6 +54,7 @@ ALLOWED_DATACLASSES: tuple[str, ...] = (
     "hinf_casadi.analysis.measured:FRDNyquist",
     "hinf_casadi.robust.report:RobustnessReport",
     "hinf_casadi.robust.passivity:PassivityReport",
+    "hinf_casadi.robust.sampled:SampledPassivityReport",
     "hinf_casadi.robust.measured:FRDRobustnessReport",
     "hinf_casadi.synthesis.requirements:RequirementResult",
     "hinf_casadi.dsp.implementation:Implementation",

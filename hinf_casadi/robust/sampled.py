@@ -583,8 +583,10 @@ def _deficit(lift: _Lifted, box: float, budget: float, N: int):
     # tail: |p_n| <= |beta| (2/T)|sin| |F| |h|, with d = 0 and e_n >= min Re Z_0
     w_tail = (N + 0.5) * 2 * math.pi * lift.dsp.fs
     ht, zt = _actuator_terms(np.array([w_tail]), m0, kk, cc)
-    tail = (np.abs(lift.beta) * lift.sin * _tail_sum(lift.dsp, N + 1)
-            * float(np.abs(ht).max()) / float(zt.real.min()))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tail = (np.abs(lift.beta) * lift.sin * _tail_sum(lift.dsp, N + 1)
+                * float(np.abs(ht).max()) / float(zt.real.min()))
+    tail = np.where(np.isnan(tail), np.inf, tail)
     # fundamental with the alias disk of radius a
     h0, z00 = _actuator_terms(lift.w[:, None], m0, kk[None, :], cc[None, :])
     p0 = (np.abs(lift.beta * lift.q0)[:, None] * np.abs(h0)).max(axis=1)
