@@ -750,7 +750,8 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
 
     # beta*_s: the largest box scaling whose deficit stays at or below the floor
     def meets(box):
-        df, da, *_ = curve(box)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            df, da, *_ = curve(box)
         ok_f = np.all(df <= _floor(f_fold, floor, above_hz) + DEFICIT_TOL)
         fa = np.abs(f_fold[:, None] + n[None, :] * fs)
         ok_a = np.all(da <= _floor(fa, floor, above_hz) + DEFICIT_TOL)
@@ -761,12 +762,12 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
     elif uncertainty.stiffness == 0 and uncertainty.damping == 0:
         margin = math.inf
     else:
-        hi = limit if math.isfinite(limit) else 1e3
+        hi = limit * (1 - 1e-9) if math.isfinite(limit) else 1e3
         if meets(hi):
             margin = hi
         else:
             lo = 0.0
-            while hi - lo > 1e-4 * max(1.0, hi):
+            while hi - lo > 1e-3 * max(1.0, hi):
                 mid = 0.5 * (lo + hi)
                 if meets(mid):
                     lo = mid
