@@ -120,7 +120,7 @@ def plot_deficit(report, structure=None, ax=None) -> Figure:
     if np.any(floor > 0):
         ax.plot(f, np.where(floor > 0, floor, np.nan), color="0.5", lw=1.0,
                 label="assumed floor")
-    title = "Implemented driving-point impedance: deficit"
+    title = "Deficit d(f) of the implemented impedance"
     if structure is not None:
         fs_, lo, hi = report.structure_damping(structure)
         if fs_.size:
@@ -129,16 +129,18 @@ def plot_deficit(report, structure=None, ax=None) -> Figure:
             ax.plot(fs_, np.where(lo > tiny, lo, np.nan), color="C0", lw=1.2,
                     label="structure: Re Z_s (worst within the phase error)")
         status = report.check(structure).status
-        title += f" vs the structure's own damping: {status}"
+        title += f"; the structure's own damping: {status}"
     dsp = getattr(report, "dsp", None)
     if dsp is not None:
         ax.axvline(dsp.nyquist_hz, color="k", lw=0.8, ls=":",
                    label=f"fs/2 = {dsp.nyquist_hz:g} Hz")
-        title += f"\n{dsp.describe()}"
+        import textwrap
+
+        title += "\n" + "\n".join(textwrap.wrap(dsp.describe(), 80))
     ax.set_xscale("log")
     ax.set_yscale("log")
     style_log_axis(ax, "Damping [N s/m]")
     ax.set_xlabel("Frequency [Hz]")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title, fontsize=8, loc="left")
     legend_outside(ax)
     return fig

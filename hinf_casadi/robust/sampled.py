@@ -98,7 +98,7 @@ from ..exceptions import ParameterError
 from ..lft import controller_matrices
 from ..models import ProofMassActuator
 from ..sampling import Sampled, zoh_response
-from ..structures import as_structure
+from ..structures import Structure, as_structure
 from ..uncertainty import ActuatorUncertainty
 from .passivity import _worst_on_box, box_limit
 from .report import readonly
@@ -359,7 +359,7 @@ class SampledPassivityReport(Result):
             order = np.argsort(fc)
             fc, dc = fc[order], dc[order]
         if fc.size:
-            z = st.impedance(fc)
+            z = _impedance(st, fc)
             mag, ang = np.abs(z), np.abs(np.angle(z))
             worst = mag * np.cos(np.minimum(math.pi, ang + phi))
             best = mag * np.cos(np.maximum(0.0, ang - phi))
@@ -417,7 +417,7 @@ class SampledPassivityReport(Result):
             fp = np.abs(np.linalg.eigvals(np.asarray(st.state_space().A, dtype=float)).imag)
             fp = fp / (2 * math.pi)
             f = np.unique(np.concatenate([f, fp[(fp > f0) & (fp < f1)]]))
-        z = st.impedance(f)
+        z = _impedance(st, f)
         mag, ang = np.abs(z), np.abs(np.angle(z))
         return (f, mag * np.cos(np.minimum(math.pi, ang + phi)),
                 mag * np.cos(np.maximum(0.0, ang - phi)))
@@ -462,6 +462,24 @@ class SampledPassivityReport(Result):
                 f" N s/m at {self.critical_frequency_hz:.4g} Hz (fundamental "
                 f"{float(np.max(self.fundamental_deficit_ns_per_m)):.4g}); "
                 f"floor {self.floor_ns_per_m:g} N s/m; {self.dsp.describe()}")
+
+
+def _impedance(st, f: np.ndarray) -> np.ndarray:
+    """Z_s(j w) = j w / G(j w) of a structure, batched for a model (many frequencies)."""
+    G = st.state_space() if type(st).impedance is Structure.impedance else None
+    if G is None or not G.nstates:
+        return st.impedance(f)
+    A, B, C, D = controller_matrices(G)
+    n = A.shape[0]
+    out = np.empty(f.shape, dtype=complex)
+    for i in range(0, f.size, 4096):
+        s = 2j * math.pi * f[i:i + 4096]
+        x = np.linalg.solve(s.reshape(-1, 1, 1) * np.eye(n) - A,
+                            np.broadcast_to(B.astype(complex), (s.size, n, 1)))
+        g = (C @ x)[:, 0, 0] + D[0, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[i:i + 4096] = s / g
+    return out
 
 
 def _fmt(x: float) -> str:
