@@ -290,7 +290,7 @@ def test_bad_input(kd, chain, act, unc):
         sampled_passivity(kd, chain, actuator=None)
 
 
-# ----------------------------------------------------------------------------- implement, export, plot
+# ------------------------------------------------------------------ implement, export, plot
 
 
 def test_implementation_carries_the_certificate(passive2, act, unc, tmp_path):
@@ -325,7 +325,7 @@ def test_plot_deficit(rep):
     ax = fig.axes[0]
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
     assert "Hz" in ax.get_xlabel() and "N s/m" in ax.get_ylabel()
-    assert "meets" in ax.get_title()
+    assert "meets" in ax.get_title(loc="left")
     fig = hc.plotting.plot_deficit(rep)
     assert len(fig.axes[0].lines) >= 2
     with pytest.raises(TypeError, match="SampledPassivityReport"):
