@@ -315,9 +315,9 @@ class Sampled:
         lie below fs/2.
     filter_position : {"input", "output"}
         Where ``antialias`` sits: before the ADC (default) or after the DAC (the
-        paper's Section 5.1). The fundamental response and the sampled loop's poles do
-        not depend on it; the harmonic (alias) terms of the sampled-passivity
-        certificate do.
+        paper's Section 5.1). The fundamental response, the sampled loop's poles and
+        the sampled-passivity certificate do not depend on it: the loop sees the
+        filters only through their product with the structure at each harmonic.
     sensor : Butterworth or None
         An additional analog filter in front of the ADC (default none).
     method : {"tustin", "zoh", "foh"}

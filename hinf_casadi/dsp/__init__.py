@@ -46,8 +46,13 @@ Modelling decisions
   continuous open-loop peak, with the nominal actuator; on the design model
   (which has no disturbance input of its own) it is evaluated on the paper's
   SDOF object unless ``reduction_structure`` is given.
-* **Design model or structure.** ``structure=None`` certifies the design model
-  as the issue asks, but that loop is not what runs: with y = a_v the loop
+* **Model-free verdict.** Without a structure the verdict is the certificate of
+  the implemented driving-point impedance (``Implementation.passivity``,
+  :mod:`hinf_casadi.robust.sampled`): the deficit curve d(f) a structure's own
+  damping must meet, from the harmonic (lifted) response of the sampled loop; the
+  export carries it with the assumed floor and the chain and is not refused.
+* **Design model or structure.** ``structure=None`` also computes alpha* on the
+  design model, for information only, since that loop is not what runs: with y = a_v the loop
   gain |K P_v| exceeds 1 from about 250 Hz to beyond the 42 kHz virtual mode
   (it tends to D_K / m_v ~ 8), so a filter or delay destabilizes it unless fs
   is low enough for the filter to cut the loop early (benchmark: alpha* >= 1
