@@ -217,7 +217,8 @@ def test_check_measured_data_and_phase_error(rep):
     chk = rep.check(frd)
     assert chk.status == "inconclusive" and chk.uncovered_hz[1] > 5000.0
     # measured far enough: meets without phase error, inconclusive with +-1 deg at 0.3 kg
-    frd = hc.structures.sample_frd(st, np.geomspace(0.5, rep.frequency_hz[-1] * 1.01, 4000))
+    frd = hc.structures.sample_frd(st, np.geomspace(rep.frequency_hz[0],
+                                                    rep.frequency_hz[-1] * 1.01, 4000))
     assert rep.check(frd).meets
     chk = rep.check(frd, phase_error_deg=1.0)
     assert chk.status == "inconclusive" and chk.margin_ns_per_m < 0

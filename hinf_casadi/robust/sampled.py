@@ -49,11 +49,13 @@ disk to 0 without crossing -1: no encirclement for any structure of the class
 **Which d.** The disks couple the harmonics, so d is not unique; this module takes,
 per fold w in (0, fs/2]:
 
-* *aliases* n != 0 (|w_n| >= fs/2): an alias budget eps (:data:`ALIAS_BUDGET`) is
-  shared in proportion to sqrt(|p_n|) (the share that minimizes the total damping
-  asked for); harmonic n needs e_n >= max|p_n| / eps_n, i.e. a deficit
-  d_n = max(0, max|p_n| / eps_n - min Re Z_0(j w_n)) (max/min over a 5 x 5 grid of the
-  box: far above the suspension mode h_n and Re Z_0 are monotone in k and c);
+* *aliases* n != 0 (|w_n| >= fs/2): an alias radius eps is shared in proportion to
+  sqrt(|p_n|) (the share that minimizes the total damping asked for); harmonic n
+  needs e_n >= max|p_n| / eps_n, i.e. a deficit
+  d_n = max(0, max|p_n| / eps_n - min Re Z_0(j w_n)), with the max and min over the box
+  in closed form (``_box_bounds``); eps (at most :data:`ALIAS_BUDGET`, tried on a
+  log grid) is chosen per fold to ask the least total damping d_0 + sum d_n of the
+  fold's harmonics;
 * the *tail* |n| > N: bounded analytically with d = 0 (only passivity), using
   |F S(j w)| <= prod (w_c / |w|)^order and |H_0 j w| = (2/T)|sin(w T/2)|; the sum
   converges only if the filters have relative degree >= 2 (the one-port sees
@@ -65,14 +67,16 @@ per fold w in (0, fs/2]:
       d(w) = max(0, (-Re Z_a,impl + a |p_0| + a^2 Re Z_0) / (1 - a^2))
 
   maximized over the box (the -Re Z_a,impl part exactly, by the closed form of
-  :func:`hinf_casadi.robust.passivity.added_damping_bounds`; the a-terms on the grid).
+  :func:`hinf_casadi.robust.passivity.added_damping_bounds`; the a-terms by the closed
+  form bounds of |H| and Re Z_0, so an upper bound).
   At a = 0 this is the fundamental deficit max(0, -min over the box Re Z_a,impl).
 
 What is *bounded*: every harmonic (explicitly up to N, analytically beyond). What is
 *neglected*: the ADC's and DAC's non-idealities (quantization, jitter, slew), the
-coefficient rounding of K_d, behaviour between the grid frequencies (a dense grid:
-:data:`PER_DECADE` per decade plus a linear grid near fs/2, and a refinement around
-the largest deficit), and the 5 x 5 grid's maxima in the alias terms.
+coefficient rounding of K_d, and behaviour between the grid frequencies (a dense
+grid: :data:`PER_DECADE` per decade from ``f_lo_hz`` (default 0.1 Hz; below it the
+deficit is taken as 0: it vanishes like f^4 as f -> 0 for a stable K_d) to fs/2, a
+linear grid near fs/2, and a refinement around the largest local maxima).
 
 The statement is: K_d stable (|z| < 1), the chain strictly proper with relative
 degree >= 2 (so the implemented controller has no feed-through: the DSP adds no
@@ -118,8 +122,8 @@ _N_LINEAR = 400
 _N_HARM, _N_HARM_MAX = 6, 200
 #: alias radii tried per fold (the one asking least total damping is kept)
 _RADII = np.geomspace(1e-4, 0.9, 60)
-#: grid of the box for the alias terms (per axis)
-_BOX_GRID = 5
+#: local maxima of the deficit refined, and the points between each one's neighbours
+_N_REFINE, _REFINE_POINTS = 8, 41
 #: a discrete controller pole with |z| >= 1 - this is unstable
 _DISCRETE_TOL = 1e-12
 
@@ -524,10 +528,34 @@ def _actuator_terms(w, m0, k, c):
     return m0 * s * s / P, m0 * s * (c * s + k) / P
 
 
-def _box_points(box: float):
-    g = np.linspace(-box, box, _BOX_GRID)
-    dk, dc = np.meshgrid(g, g, indexing="ij")
-    return dk.ravel(), dc.ravel()
+def _box_bounds(w, actuator, uncertainty, box: float):
+    """Exact max |H(j w)|, min and max Re Z_0(j w) over the box (any w, elementwise).
+
+    With a = (k - m0 w^2)^2: |H| = m0 w^2 / sqrt(a + c^2 w^2) and
+    Re Z_0 = m0^2 w^4 c / (a + c^2 w^2). Both fall as a grows, so the extreme k is the
+    one closest to (max) or farthest from (min) m0 w^2; in c, |H| falls and
+    c / (a + c^2 w^2) rises up to c = sqrt(a) / w and falls beyond it.
+    """
+    m0 = actuator.mass
+    k_lo = actuator.stiffness - box * uncertainty.stiffness
+    k_hi = actuator.stiffness + box * uncertainty.stiffness
+    c_lo = actuator.damping - box * uncertainty.damping
+    c_hi = actuator.damping + box * uncertainty.damping
+    w = np.abs(np.asarray(w, dtype=float))
+    w2 = w * w
+    mw2 = m0 * w2
+    a_min = (np.clip(mw2, k_lo, k_hi) - mw2) ** 2
+    a_max = np.maximum((k_lo - mw2) ** 2, (k_hi - mw2) ** 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hmax = mw2 / np.sqrt(a_min + c_lo * c_lo * w2)
+
+        def re_z0(a, c):
+            return m0 * m0 * w2 * w2 * c / (a + c * c * w2)
+
+        c_opt = np.clip(np.sqrt(a_min) / np.where(w > 0, w, 1.0), c_lo, c_hi)
+        z0max = re_z0(a_min, c_opt)
+        z0min = np.minimum(re_z0(a_max, c_lo), re_z0(a_max, c_hi))
+    return hmax, z0min, z0max
 
 
 def _fold_grid(fs: float, f_lo: float) -> np.ndarray:
@@ -539,15 +567,16 @@ def _fold_grid(fs: float, f_lo: float) -> np.ndarray:
 
 
 def _tail_sum(dsp: Sampled, N: int) -> float:
-    """Upper bound of sum_{|n| > N} |F S(j w_n)| for every fold w in [0, w_s/2]."""
+    """Upper bound of sum_{|n| >= N} |F S(j w_n)| for every fold w in [0, w_s/2] (N >= 2)."""
     r = dsp.relative_degree()
     if r < 2:
         return math.inf
     logrho = sum(f.order * math.log(2 * math.pi * f.cutoff_hz) for f in dsp.filters())
     ws = 2 * math.pi * dsp.fs
-    # |F(j w)| <= (rho/|w|)^r; |w + n w_s| >= (|n| - 1/2) w_s; sum_{k > N} g(k - 1/2)
-    # <= integral_{N - 1/2}^inf g: 2 (rho/w_s)^r (N - 1/2)^(1 - r) / (r - 1)
-    return 2.0 * math.exp(r * (logrho / r - math.log(ws))) * (N - 0.5) ** (1 - r) / (r - 1)
+    # |F(j w)| <= (rho/|w|)^r; |w + n w_s| >= (|n| - 1/2) w_s for |n| >= N; g(x) = x^-r is
+    # convex, so g(k - 1/2) <= integral_{k-1}^{k} g (midpoint rule) and
+    # sum_{k >= N} g(k - 1/2) <= integral_{N-1}^inf g = (N - 1)^(1 - r) / (r - 1); both signs
+    return 2.0 * math.exp(r * (logrho / r - math.log(ws))) * (N - 1.0) ** (1 - r) / (r - 1)
 
 
 class _Lifted:
@@ -581,7 +610,6 @@ class _Lifted:
 def _deficit(lift: _Lifted, box: float, budget: float, N: int):
     """(d_fold, d_alias (nf, nn), fund_fold, worst point, n, tail) at box scaling ``box``."""
     act, unc = lift.actuator, lift.uncertainty
-    m0 = act.mass
     # fundamental: exact worst over the box of Re Z_a,impl
     if box > 0:
         worst, arg = _worst_on_box(lift.k_eff, lift.w, act, unc, box)
@@ -589,26 +617,22 @@ def _deficit(lift: _Lifted, box: float, budget: float, N: int):
         worst, arg = _worst_on_box(lift.k_eff, lift.w, act, ActuatorUncertainty(0.0, 0.0),
                                    1.0)
     fund = -worst
-    dk, dc = _box_points(box)
-    kk = act.stiffness + dk * unc.stiffness
-    cc = act.damping + dc * unc.damping
-    # alias harmonics
+    # alias harmonics: exact box bounds of |h_n| and Re Z_0(j w_n)
     n = np.array([j for j in range(-N, N + 1) if j != 0], dtype=float)
     wn, qn = lift.harmonic_q(n)
-    h, z0 = _actuator_terms(wn[..., None], m0, kk[None, None, :], cc[None, None, :])
-    pmax = np.abs(lift.beta)[:, None] * np.abs(qn) * np.abs(h).max(axis=-1)
-    zmin = z0.real.min(axis=-1)
-    # tail: |p_n| <= |beta| (2/T)|sin| |F| |h|, with d = 0 and e_n >= min Re Z_0
+    hmax, zmin, _ = _box_bounds(wn, act, unc, box)
+    pmax = np.abs(lift.beta)[:, None] * np.abs(qn) * hmax
+    # tail: |p_n| <= |beta| (2/T)|sin| |F| |h|, with d = 0 and e_n >= min Re Z_0 (far above
+    # the suspension mode |H| falls and Re Z_0 rises with w, so w_tail bounds |w| >= w_tail)
     w_tail = (N + 0.5) * 2 * math.pi * lift.dsp.fs
-    ht, zt = _actuator_terms(np.array([w_tail]), m0, kk, cc)
+    ht, zt, _ = _box_bounds(np.array([w_tail]), act, unc, box)
     with np.errstate(divide="ignore", invalid="ignore"):
         tail = (np.abs(lift.beta) * lift.sin * _tail_sum(lift.dsp, N + 1)
-                * float(np.abs(ht).max()) / float(zt.real.min()))
+                * float(ht[0]) / float(zt[0]))
     tail = np.where(np.isnan(tail), np.inf, tail)
     # fundamental with the alias disk of radius a
-    h0, z00 = _actuator_terms(lift.w[:, None], m0, kk[None, :], cc[None, :])
-    p0 = (np.abs(lift.beta * lift.q0)[:, None] * np.abs(h0)).max(axis=1)
-    z0max = z00.real.max(axis=1)
+    h0max, _, z0max = _box_bounds(lift.w, act, unc, box)
+    p0 = np.abs(lift.beta * lift.q0) * h0max
     root = np.sqrt(pmax)
     tot = root.sum(axis=1)
     best = None
@@ -638,7 +662,7 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
                       uncertainty: ActuatorUncertainty | None = None,
                       structure_damping_ns_per_m: float = 0.0, above_hz: float | None = None,
                       alias_budget: float = ALIAS_BUDGET,
-                      f_lo_hz: float = 1.0) -> SampledPassivityReport:
+                      f_lo_hz: float = 0.1) -> SampledPassivityReport:
     """Certificate of a controller's implemented driving-point impedance on a DSP chain.
 
     Parameters
@@ -663,7 +687,8 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
     alias_budget : float
         eps in (0, 1): the share of the distance to -1 left to the alias harmonics.
     f_lo_hz : float
-        Lowest fold frequency of the grid (Hz, > 0).
+        Lowest fold frequency of the grid (Hz, > 0; default 0.1). Below it the deficit
+        is taken as 0 (it vanishes like f^4 as f -> 0).
 
     Returns
     -------
@@ -735,6 +760,18 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
             N *= 2
     else:
         N = 1
+    # refine the grid around the largest local maxima of the fold's deficit
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d0 = _deficit(lift, 1.0, budget, N)[0]
+    d0 = np.where(np.isfinite(d0), d0, -1.0)
+    peaks = [i for i in range(1, d0.size - 1)
+             if d0[i] > DEFICIT_TOL and d0[i] >= d0[i - 1] and d0[i] >= d0[i + 1]]
+    peaks = sorted(peaks, key=lambda i: -d0[i])[:_N_REFINE]
+    if peaks:
+        f_fold = np.unique(np.concatenate(
+            [f_fold] + [np.linspace(f_fold[i - 1], f_fold[i + 1], _REFINE_POINTS)
+                        for i in peaks]))
+        lift = _Lifted(K, dsp, actuator, uncertainty, f_fold)
 
     def curve(box):
         d_fold, d_alias, fund, arg, n, tail = _deficit(lift, box, budget, N)
@@ -793,8 +830,8 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
                     hi = mid
             margin = lo
     method = (f"harmonic (lifted) frequency response on {f_fold.size} fold frequencies in "
-              f"(0, fs/2]: fundamental exact over the box, {2 * N} alias harmonics with a "
-              f"budget of {budget:g} of the distance to -1 (5 x 5 box grid), the tail "
+              f"(0, fs/2]: fundamental exact over the box, {2 * N} alias harmonics with at "
+              f"most {budget:g} of the distance to -1 (box bounds in closed form), the tail "
               "|n| > N bounded by the filters' roll-off")
     return SampledPassivityReport(
         margin=float(margin), frequency_hz=readonly(f_all), deficit_ns_per_m=readonly(d_all),
