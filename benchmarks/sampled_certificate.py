@@ -14,7 +14,10 @@ chain 10 kHz / one sample of delay / ZOH / 4th-order Butterworth at 2.5 kHz. Mea
 * a seeded Monte Carlo over light single-mode structures (modes 10 Hz - 30 kHz, 0.05-1 kg,
   zeta 0.2-1 %) and passive chains behind a grounded damper (so that Re Z_s >= the damper):
   each is classified by ``report.check(structure)``; goal: 0 unstable, at the 3 x 3 box,
-  among those that meet d(f) (the count among the others is reported, not a goal).
+  among those that meet d(f) (the count among the others is reported, not a goal);
+* adversarial structures whose damping hugs d(f): a mass on a spring (resonance at
+  0.8-12 kHz, where it can sit on an alias frequency) with Maxwell elements shaping
+  Re Z_s(f), scaled until min (Re Z_s - d) is 0.1 % of d above 0.
 
 Writes ``sampled_certificate.json`` and ``sampled_certificate_deficit.png/.pdf`` to
 ``--out`` (default ./bench_out). The design is cached in ``--design-cache`` (an HDF5
@@ -82,6 +85,54 @@ def damped_chain(G, m_a: float, k_a: float, c: float, k_c: float) -> ct.StateSpa
     Bf[1, 0] = 1.0 / m_a
     return ct.ss(Af, Bf, Af[1:2, :].copy(), [[1.0 / m_a]], inputs=["f"], outputs=["a_1"],
                  name="damped_chain")
+
+
+def shaped_structure(m_a: float, k_a: float, c0: float, maxwell) -> ct.StateSpace:
+    """Mass m_a on k_a || c0 with Maxwell elements (k_i in series with c_i) to ground.
+
+    Re Z_s(j w) = c0 + sum_i c_i k_i^2 / (k_i^2 + c_i^2 w^2): a damping that falls with
+    frequency, shaped by the elements; the state space is force -> acceleration.
+    """
+    M = len(maxwell)
+    A = np.zeros((2 + M, 2 + M))
+    A[0, 1] = 1.0
+    A[1, 0] = -(k_a + sum(k for k, _ in maxwell)) / m_a
+    A[1, 1] = -c0 / m_a
+    for i, (k, c) in enumerate(maxwell):
+        A[1, 2 + i] = k / m_a
+        A[2 + i, 0] = k / c
+        A[2 + i, 2 + i] = -k / c
+    B = np.zeros((2 + M, 1))
+    B[1, 0] = 1.0 / m_a
+    return ct.ss(A, B, A[1:2, :].copy(), [[1.0 / m_a]], inputs=["f"], outputs=["a_1"],
+                 name="shaped")
+
+
+def hugging(rep, rng, count: int, curve=None, factor: float = 1.001) -> list:
+    """Shaped structures scaled so that min over f of (Re Z_s - d) is just above 0.
+
+    Scaling every c_i, k_i and c0 by lam scales Re Z_s by lam (the mass and k_a keep the
+    resonance, placed at 0.8-12 kHz so that it can sit on an alias frequency).
+    """
+    f = rep.frequency_hz
+    d = rep.deficit_ns_per_m if curve is None else curve
+    out = []
+    for _ in range(count):
+        m_a = float(np.exp(rng.uniform(math.log(0.05), math.log(1.0))))
+        f_a = float(np.exp(rng.uniform(math.log(800.0), math.log(12e3))))
+        c0 = float(np.exp(rng.uniform(math.log(0.5), math.log(20.0))))
+        els = []
+        for _ in range(int(rng.integers(1, 4))):
+            fc = float(np.exp(rng.uniform(math.log(300.0), math.log(2e4))))
+            c = float(np.exp(rng.uniform(math.log(20.0), math.log(300.0))))
+            els.append((c * 2 * math.pi * fc, c))     # corner k / c at fc
+        w = 2 * math.pi * f
+        re = c0 + sum(c * k * k / (k * k + c * c * w * w) for k, c in els)
+        lam = factor * float(np.max(d / re))
+        G = shaped_structure(m_a, m_a * (2 * math.pi * f_a) ** 2, lam * c0,
+                             [(lam * k, lam * c) for k, c in els])
+        out.append(hc.structures.ModelStructure(G, label="shaped, hugging d(f)"))
+    return out
 
 
 def main(argv=None) -> int:
@@ -154,15 +205,27 @@ def main(argv=None) -> int:
         k_c = float(np.exp(rng.uniform(math.log(1e4), math.log(1e7))))
         chains.append(hc.structures.ModelStructure(
             damped_chain(G, m_a, m_a * (2 * math.pi * f_a) ** 2, c, k_c), label="damped chain"))
+    shaped = hugging(rep, rng, args.structures)
+    # the same shapes hugging the fundamental deficit instead (no alias budget): informational
+    fund_hug = hugging(rep, np.random.default_rng(args.seed + 7), args.structures,
+                       curve=rep.fundamental_deficit_ns_per_m)
+    margins = {}
     mc = {}
-    for family, sts in (("single_mode", singles), ("damped_chain", chains)):
+    for family, sts in (("single_mode", singles), ("damped_chain", chains),
+                        ("shaped_hugging_d", shaped),
+                        ("shaped_hugging_fundamental", fund_hug)):
         counts = {"meets": [0, 0], "fails": [0, 0], "inconclusive": [0, 0]}
+        radii = []
         for st in sts:
             status = rep.check(st).status
-            unstable = radius(st) >= 1 - 1e-12
+            rho = radius(st)
+            radii.append(rho)
+            unstable = rho >= 1 - 1e-12
             counts[status][0] += 1
             counts[status][1] += int(unstable)
         mc[family] = {k: {"n": v[0], "unstable": v[1]} for k, v in counts.items()}
+        margins[family] = {"max_spectral_radius": float(max(radii)),
+                           "median_spectral_radius": float(statistics.median(radii))}
 
     # --- figure ------------------------------------------------------------------------------
     example = hc.SDOFStructure(0.3, 0.3 * (2 * math.pi * 1500.0) ** 2, 2 * 0.005 * 0.3 * 2 *
@@ -195,7 +258,7 @@ def main(argv=None) -> int:
         "exact_thresholds": {"issue_unstable_up_to": ISSUE_UNSTABLE_UP_TO,
                              "issue_stable_above": ISSUE_STABLE_ABOVE,
                              "max_unstable_up_to": th_max, "rows": thresholds},
-        "monte_carlo": mc, "goals": goals, "files": files,
+        "monte_carlo": mc, "spectral_radius": margins, "goals": goals, "files": files,
     }
     path = out / "sampled_certificate.json"
     path.write_text(json.dumps(doc, indent=2, allow_nan=False, default=float) + "\n",
@@ -208,7 +271,8 @@ def main(argv=None) -> int:
           f"{th_max:.2f} N s/m (issue: {ISSUE_UNSTABLE_UP_TO} / {ISSUE_STABLE_ABOVE})")
     for fam, v in mc.items():
         print(f"Monte Carlo {fam}: " + ", ".join(
-            f"{k} {x['n']} ({x['unstable']} unstable)" for k, x in v.items()))
+            f"{k} {x['n']} ({x['unstable']} unstable)" for k, x in v.items())
+            + f"; max spectral radius {margins[fam]['max_spectral_radius']:.6f}")
     print(f"certificate time: median {t_med:.3f} s (min {min(times):.3f}, max "
           f"{max(times):.3f}) over {len(times)} calls")
     for k, ok in goals.items():

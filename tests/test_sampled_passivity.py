@@ -187,6 +187,38 @@ def test_multi_mode_structures_meeting_the_deficit_are_stable(rep, kd, chain, ac
         assert np.all(_radius(st, kd, chain, act, unc) < 1 - 1e-12)
 
 
+def test_structures_hugging_the_deficit_are_stable(rep, kd, chain, act, unc):
+    """Re Z_s shaped by Maxwell elements (k_i in series with c_i), a resonance at 0.8-12 kHz,
+    scaled until min (Re Z_s - d) is just above 0: stable at the 3 x 3 box."""
+    rng = np.random.default_rng(11)
+    f, d = rep.frequency_hz, rep.deficit_ns_per_m
+    w = 2 * math.pi * f
+    for _ in range(6):
+        m_a = float(np.exp(rng.uniform(math.log(0.05), math.log(1.0))))
+        k_a = m_a * (2 * math.pi * float(np.exp(rng.uniform(math.log(800), math.log(12e3))))) ** 2
+        c0 = float(np.exp(rng.uniform(math.log(0.5), math.log(20.0))))
+        els = [(c * 2 * math.pi * fc, c) for fc, c in
+               zip(np.exp(rng.uniform(math.log(300), math.log(2e4), 2)),
+                   np.exp(rng.uniform(math.log(20), math.log(300), 2)), strict=True)]
+        re = c0 + sum(c * k * k / (k * k + c * c * w * w) for k, c in els)
+        lam = 1.001 * float(np.max(d / re))
+        M = len(els)
+        A = np.zeros((2 + M, 2 + M))
+        A[0, 1] = 1.0
+        A[1, 0] = -(k_a + sum(lam * k for k, _ in els)) / m_a
+        A[1, 1] = -lam * c0 / m_a
+        for i, (k, c) in enumerate(els):
+            A[1, 2 + i] = lam * k / m_a
+            A[2 + i, 0], A[2 + i, 2 + i] = k / c, -k / c
+        B = np.zeros((2 + M, 1))
+        B[1, 0] = 1.0 / m_a
+        st = hc.structures.ModelStructure(ct.ss(A, B, A[1:2, :].copy(), [[1.0 / m_a]]))
+        np.testing.assert_allclose(st.impedance(f[::97]).real, lam * re[::97], rtol=1e-4)
+        chk = rep.check(st)
+        assert chk.meets and chk.margin_ns_per_m < 0.01 * rep.max_deficit_ns_per_m()
+        assert np.all(_radius(st, kd, chain, act, unc) < 1 - 1e-12)
+
+
 def test_the_deficit_is_needed(rep, kd, chain, act, unc):
     """Below the fundamental deficit an SDOF tuned to -Z_a,impl at the critical frequency and
     box point is unstable in the exact loop: d is not far above what is needed."""
