@@ -4,6 +4,7 @@
 
     hinf-casadi implement FILE [--fs 10000] [--delay 1] [--lpf 4,2000 | 4,fs/4 | none]
                                [--method tustin] [--prewarp HZ] [--sdof]
+                               [--structure-damping NS_PER_M] [--floor-above HZ]
                                [--quantize q15] [--fast-modes residualize]
                                [--header OUT.h] [--export-json OUT.json] [--overwrite]
                                [--no-simulate]

@@ -110,7 +110,8 @@ from .report import readonly
 __all__ = ["SampledPassivityReport", "DeficitCheck", "sampled_passivity", "ALIAS_BUDGET",
            "DEFICIT_TOL"]
 
-#: share of the distance to -1 the alias harmonics may take (see the module docstring)
+#: largest alias radius eps (of the unit distance from 0 to -1) a fold may leave to its
+#: alias harmonics; the radius asking the least total damping is chosen below it
 ALIAS_BUDGET = 0.5
 #: a deficit at or below this (N s/m) counts as none; floors are met within it
 DEFICIT_TOL = 1e-6
@@ -206,7 +207,7 @@ class SampledPassivityReport(Result):
     floor_above_hz : float or None
         The floor applies above this frequency (None: at every frequency).
     alias_budget : float
-        eps of the module docstring.
+        The largest alias radius eps allowed (module docstring).
     alias_harmonics : int
         N: harmonics |n| <= N computed explicitly, the tail bounded beyond.
     tail_bound : float
@@ -685,7 +686,8 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
         The floor applies above this frequency only (below it the deficit must be 0);
         default at every frequency.
     alias_budget : float
-        eps in (0, 1): the share of the distance to -1 left to the alias harmonics.
+        In (0, 1): the largest alias radius eps a fold may leave to its alias
+        harmonics (module docstring); default :data:`ALIAS_BUDGET`.
     f_lo_hz : float
         Lowest fold frequency of the grid (Hz, > 0; default 0.1). Below it the deficit
         is taken as 0 (it vanishes like f^4 as f -> 0).
