@@ -363,3 +363,49 @@ def test_plot_deficit(rep):
     assert len(fig.axes[0].lines) >= 2
     with pytest.raises(TypeError, match="SampledPassivityReport"):
         hc.plotting.plot_deficit(object())
+
+
+def test_filter_position_does_not_matter(kd, act, unc, rep):
+    """The loop sees the filters only through q_n = F S H_0 j w_n: the same certificate."""
+    out = sampled_passivity(kd, hc.Sampled(FS, antialias=hc.Butterworth(4, cutoff_hz=2500.0),
+                                           filter_position="output"),
+                            actuator=act, uncertainty=unc)
+    np.testing.assert_array_equal(out.deficit_ns_per_m, rep.deficit_ns_per_m)
+
+
+@pytest.mark.parametrize(("fs", "delay", "filters"), [
+    (20e3, 1, {"antialias": hc.Butterworth(4, cutoff_hz=5000.0)}),
+    (10e3, 2, {"antialias": hc.Butterworth(2, cutoff_hz=2000.0)}),
+    (10e3, 0, {"antialias": None, "sensor": hc.Butterworth(3, cutoff_hz=2500.0)}),
+])
+def test_other_chains_against_exact_loops(passive2, act, unc, fs, delay, filters):
+    """On other rates, delays and filters: SDOF structures with c = max d are stable, and
+    0.97 x the fundamental deficit tuned at the critical frequency is not."""
+    ch = hc.Sampled(fs, delay_samples=delay, **filters)
+    K = dz.discretize(passive2, fs, "tustin", None)
+    r = sampled_passivity(K, ch, actuator=act, uncertainty=unc)
+    assert r.certifiable and r.max_deficit_ns_per_m() >= np.max(r.fundamental_deficit_ns_per_m)
+    filt = ch.antialias if ch.antialias is not None else ch.sensor
+    c = 1.001 * r.max_deficit_ns_per_m()
+
+    def radius(st, pts=BOX9):
+        loop = analog_loop(st, act, unc, None, filt)
+        return sampled_loop(loop, K, delay).spectral_radius(pts[:, 0], pts[:, 1])
+
+    for f_mode in (25.0, 0.5 * r.critical_frequency_hz, r.critical_frequency_hz, 0.45 * fs):
+        for m in (0.05, 1.0):
+            st = hc.SDOFStructure(m, m * (2 * math.pi * f_mode) ** 2, c)
+            assert np.all(radius(st) < 1 - 1e-12), (f_mode, m)
+    i = int(np.argmax(r.fundamental_deficit_ns_per_m))
+    f0 = float(r.frequency_hz[i])
+    if f0 < fs / 2 and r.fundamental_deficit_ns_per_m[i] > 1.0:
+        lift = S._Lifted(K, ch, act, unc, np.array([f0]))
+        _, _, _, arg, *_ = S._deficit(lift, 1.0, S.ALIAS_BUDGET, 6)
+        dk, dc = arg[0]
+        k = act.stiffness + dk * unc.stiffness
+        c0 = act.damping + dc * unc.damping
+        s = 2j * math.pi * f0
+        za = (act.mass * s * (lift.k_eff * s * s + c0 * s + k) / (act.mass * s * s + c0 * s + k))[0]
+        w0 = 2 * math.pi * f0
+        st = hc.SDOFStructure(0.3, 0.3 * w0 * w0 + w0 * za.imag, -za.real * 0.97)
+        assert radius(st, np.array([[dk, dc]]))[0] > 1.0
