@@ -367,7 +367,12 @@ class Implementation(Result):
                 f" ({'certified' if self.certified else 'NOT certified'} over the box)")
         if self.passivity_report is not None:
             chk = self.passivity_report.check(self.structure)
-            text += f"; its own damping against the deficit curve: {chk.status}"
+            text += {"meets": "; its own damping meets the deficit curve d(f) (the model-free "
+                              "certificate covers it too)",
+                     "fails": "; its own damping is below the deficit curve d(f) (the "
+                              "model-free certificate does not cover it)",
+                     }.get(chk.status, "; its own damping against the deficit curve d(f): "
+                                       "inconclusive")
         return text
 
     @property
