@@ -409,3 +409,16 @@ def test_other_chains_against_exact_loops(passive2, act, unc, fs, delay, filters
         w0 = 2 * math.pi * f0
         st = hc.SDOFStructure(0.3, 0.3 * w0 * w0 + w0 * za.imag, -za.real * 0.97)
         assert radius(st, np.array([[dk, dc]]))[0] > 1.0
+
+
+def test_with_a_structure_alpha_stays_the_verdict(passive2, act, unc):
+    """A given structure keeps alpha* of its exact loop as the verdict; the deficit check says
+    whether the model-free certificate would cover it (the paper's SDOF object, 10.95 N s/m:
+    no, yet alpha* >= 1 on its own model)."""
+    impl = hc.implement(passive2, FS, actuator=act, uncertainty=unc,
+                        structure=hc.SDOFStructure.paper(),
+                        antialias=hc.Butterworth(order=4, cutoff_hz=2500.0), simulate=False,
+                        quantize=None, n_rays=16)
+    assert impl.certified and impl.margin >= 1.0
+    assert "alpha*" in impl.verdict() and "below the deficit curve" in impl.verdict()
+    assert impl.passivity.check(hc.SDOFStructure.paper()).status == "fails"
