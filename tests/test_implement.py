@@ -570,6 +570,23 @@ def test_cli_implement(d4, tmp_path):
     assert code == 1 and "NOT certified" in text and "as implemented:" in text
     assert "driving-point damping is at least d(f)" in payload["verdict"]
     assert (tmp_path / "dm.h").exists() and payload["max_deficit_ns_per_m"] > 0
+    # --structure: a state-space file gives alpha* on it (as --sdof does); a measured FRF
+    # has no state space, so its damping is checked against d(f) instead
+    from hinf_casadi.structures import sample_frd
+
+    sd = hc.SDOFStructure.paper()
+    frf_csv = tmp_path / "sdof.csv"
+    hc.io.write_frf_csv(frf_csv, sample_frd(sd, np.geomspace(0.1, 1e5, 3000)))
+    args = parser.parse_args(["implement", str(path), "--no-simulate", "--structure",
+                              str(frf_csv), "--phase-error", "0.1"])
+    with pytest.warns(HinfCasadiWarning, match="not passive"):
+        code, payload, text = cmd_implement(args)
+    check = payload["structure_check"]
+    assert code == 1 and check["status"] == "fails"     # c_1 = 10.95 N s/m < max d(f)
+    assert "measured structure" in text
+    with pytest.raises(ParameterError, match="--sdof and --structure"):
+        cmd_implement(parser.parse_args(["implement", str(path), "--sdof", "--structure",
+                                         str(frf_csv)]))
     assert parse_lpf("none") is None and parse_lpf("4,fs/4").cutoff_fraction == 0.25
     with pytest.raises(ParameterError, match="--lpf"):
         parse_lpf("4;2000")

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from hinf_casadi import HinfCasadiWarning
+
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 BLOCK = re.compile(r"^```python\n(.*?)^```$", re.M | re.S)
@@ -39,6 +41,9 @@ def test_every_python_block_runs(tmp_path, monkeypatch):
         code = compile(src, f"README.md python block {i}", "exec")
         with warnings.catch_warnings():
             warnings.simplefilter("error", DeprecationWarning)   # the README uses current names
+            # the toolkit's own notes (e.g. "not passive as implemented") are what a reader
+            # sees printed; they are not failures of the example
+            warnings.simplefilter("ignore", HinfCasadiWarning)
             exec(code, namespace)
     import matplotlib.pyplot as plt
 

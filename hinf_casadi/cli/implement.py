@@ -76,6 +76,12 @@ def add_parser(subparsers, parents=()):
     p.add_argument("--sdof", action="store_true",
                    help="certify on the paper's SDOF object (Section 4.1) instead of the "
                    "design model")
+    p.add_argument("--structure", metavar="FILE",
+                   help="a structure of your own: a state-space .h5 (alpha* of the exact "
+                   "sampled loop) or a measured FRF (.csv, .uff/.unv, .h5: its driving-point "
+                   "damping is checked against the deficit d(f))")
+    p.add_argument("--phase-error", type=float, default=None, metavar="DEG",
+                   help="phase accuracy of a measured FRF (degrees) for the deficit check")
     p.add_argument("--structure-damping", type=float, default=0.0, metavar="NS_PER_M",
                    help="the floor of the sampled-passivity verdict: driving-point damping "
                    "(N s/m) the structure is assumed to bring (default 0)")
@@ -180,7 +186,17 @@ def cmd_implement(args, ctx=None):
     d = arch.design
     unc, source = _box(d.plant)
     filt = parse_lpf(args.lpf)
-    structure = SDOFStructure.paper() if args.sdof else None
+    if args.sdof and args.structure:
+        raise ParameterError("--sdof and --structure exclude each other; allowed: one of them")
+    measured = None
+    if args.structure:
+        from ..io import load_structure
+
+        structure = load_structure(args.structure)
+        if not structure.has_model:   # no state space: the deficit check instead of alpha*
+            measured, structure = structure, None
+    else:
+        structure = SDOFStructure.paper() if args.sdof else None
     common = dict(delay_samples=args.delay, antialias=filt, structure=structure,
                   actuator=d.plant.actuator, uncertainty=unc, vs=d.plant.vs,
                   method=args.method, fast_modes=args.fast_modes)
@@ -239,6 +255,10 @@ def cmd_implement(args, ctx=None):
     if lost:
         verdict += "; quantized coefficients lose stability: " + ", ".join(lost)
     lines.append(f"as implemented: {impl.passivity.verdict()}")
+    check = None
+    if measured is not None:
+        check = impl.passivity.check(measured, phase_error_deg=args.phase_error)
+        lines.append(f"measured structure {args.structure}: {check.summary()}")
     lines.append(f"verdict: {verdict}")
     lines += [f"wrote {f}" for f in files] + refused
     from ..dsp.export import json_document
@@ -248,6 +268,9 @@ def cmd_implement(args, ctx=None):
                "certified": impl.certified, "verdict": impl.verdict(),
                "max_deficit_ns_per_m": pas.max_deficit_ns_per_m(),
                "beta_star_s": pas.margin, "files": files, "refused": refused}
-    code = 0 if impl.certified and not lost and not refused else 1
+    if check is not None:
+        payload["structure_check"] = check.to_dict(arrays=False)
+    ok = impl.certified or (check is not None and check.meets)
+    code = 0 if ok and not lost and not refused else 1
     return code, to_json(payload), "\n".join(lines)
 
