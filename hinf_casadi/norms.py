@@ -79,7 +79,8 @@ from typing import NamedTuple
 
 import control as ct
 import numpy as np
-from scipy.optimize import minimize_scalar
+import scipy.linalg as sl
+from scipy.linalg import lapack
 
 from .exceptions import CertificateError, ParameterError
 from .lft import balance_states, is_stable
@@ -88,6 +89,7 @@ __all__ = ["NormCertificate", "LoopCertificate", "hinf_norm", "hinf_norm_certifi
            "certify"]
 
 _EPS = float(np.finfo(float).eps)
+_EPS_LONG = float(np.finfo(np.longdouble).eps)
 #: largest empirical error of double-precision evaluations that still certifies
 PLAIN_ERROR_MAX = 1e-3
 _CHUNK = 64  # frequencies per batched solve (bounds memory for large n)
@@ -100,6 +102,17 @@ D_LEVEL_MARGIN = 1e-6
 #: (GRID_PER_DECADE points per decade around the poles) looks for an interior peak first
 D_NEAR = 1e-3
 GRID_PER_DECADE = 10
+#: the modal evaluator is used when the 1-norm condition number of the (column-normalized)
+#: eigenvector matrix of the scaled, balanced A is at most this; otherwise dense solves
+MODAL_KAPPA_MAX = 1e8
+#: if the modal evaluations that the search used differ from their refined values by more
+#: than this (relative), the whole search is repeated with dense solves
+MODAL_ERROR_MAX = 1e-7
+#: number of local maxima of the initial grid polished before the first level test
+POLISH_STARTS = 3
+#: a level test whose largest double-precision value exceeds the level by more than this
+#: (relative) made progress without refinement: polish it and test again
+PROGRESS_MARGIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -187,14 +200,19 @@ def _as_statespace(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     for name, M, shape in (("A", sys.A, (n, n)), ("B", sys.B, (n, m)),
                            ("C", sys.C, (p, n)), ("D", sys.D, (p, m))):
         arr = np.asarray(M)
-        if np.iscomplexobj(arr):
+        if arr.dtype.kind == "c":
             if np.any(arr.imag != 0):
                 raise ParameterError(f"sys.{name} has complex entries; a real system is required")
             arr = arr.real
-        arr = np.array(arr, dtype=float).reshape(shape)
-        if not np.all(np.isfinite(arr)):
-            raise ParameterError(f"sys.{name} contains non-finite entries")
+        arr = np.asarray(arr, dtype=float)
+        if arr.shape != shape:
+            arr = arr.reshape(shape)
         mats.append(arr)
+    # one reduction for all four (a sum of finite entries can only overflow, then look closer)
+    if not math.isfinite(sum(float(M.sum()) for M in mats)):
+        for name, M in zip("ABCD", mats, strict=True):
+            if not np.isfinite(M).all():
+                raise ParameterError(f"sys.{name} contains non-finite entries")
     return tuple(mats)
 
 
@@ -205,150 +223,508 @@ def _smax(G):
     return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
-class _Evaluator:
-    """sigma_max(G(j w~)) on the balanced, time-scaled realization (w~ = w / w0)."""
+def _smax_stack(G):
+    """Largest singular value of each matrix of the stack ``G`` (shape (k, p, m)).
 
-    def __init__(self, A, B, C, D):
+    Vectors: Euclidean norm. min(p, m) = 2: the larger eigenvalue of the 2 x 2
+    Gram matrix in closed form (the *largest* eigenvalue of a Gram matrix is
+    computed to relative accuracy ~eps; only the smallest one suffers from the
+    squaring). Otherwise a batched SVD.
+    """
+    k, p, m = G.shape
+    if p == 1 or m == 1:
+        Gv = G.reshape(k, p * m)
+        return np.sqrt(np.einsum("ij,ij->i", Gv.real, Gv.real)
+                       + np.einsum("ij,ij->i", Gv.imag, Gv.imag))
+    if min(p, m) == 2:
+        if m == 2:
+            M = np.einsum("kab,kac->kbc", G.conj(), G)
+        else:
+            M = np.einsum("kab,kcb->kac", G, G.conj())
+        a, d = M[:, 0, 0].real, M[:, 1, 1].real
+        h = a - d
+        b = np.abs(M[:, 0, 1])
+        return np.sqrt(0.5 * (a + d + np.sqrt(h * h + 4.0 * b * b)))
+    return np.linalg.svd(G, compute_uv=False)[:, 0]
+
+
+def _eig_with_vectors(A):
+    """Eigenvalues and (complex) right eigenvectors of a real matrix by LAPACK dgeev.
+
+    Returns ``(lam, V)``; ``V`` is None if dgeev did not converge (then ``lam``
+    comes from :func:`numpy.linalg.eigvals`).
+    """
+    wr, wi, _, vr, info = lapack.dgeev(A, compute_vl=0, compute_vr=1)
+    if info != 0:
+        return np.linalg.eigvals(A), None
+    V = vr.astype(complex)
+    # a complex pair is stored as (real part, imaginary part) of the first vector
+    j = np.flatnonzero(wi > 0)
+    if j.size:
+        V[:, j] += 1j * vr[:, j + 1]
+        V[:, j + 1] = V[:, j].conj()
+    return wr + 1j * wi, V
+
+
+def _balance_exponents(A, B, C, max_log2=60):
+    """Integer exponents e of the power-of-two state balancing x = diag(2^e) x~.
+
+    The objective of :func:`hinf_casadi.lft.balance_states` (row and column
+    2-norms of [[A, B], [C, 0]] over the state indices, diagonal of A excluded),
+    computed by LAPACK dgebal on the square embedding [[A0, B, 0], [0, 0, 0],
+    [C, 0, 0]] (A0 = A without its diagonal): the input indices have an empty
+    row and the output indices an empty column, which dgebal never scales, so
+    inputs and outputs keep their scale. Falls back to ``balance_states`` if a
+    port index was scaled all the same.
+    """
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    N = n + m + p
+    M = np.zeros((N, N), order="F")
+    M[:n, :n] = A
+    M.flat[:n * (N + 1):N + 1] = 0.0  # the diagonal of the A block
+    M[:n, n:n + m] = B
+    M[n + m:, :n] = C
+    _, _, _, scale, info = lapack.dgebal(M, scale=1, permute=0, overwrite_a=1)
+    e = np.frexp(scale)[1] - 1  # scale = 2^e exactly
+    if info != 0 or e[n:].any() or (scale[:n] != np.ldexp(1.0, e[:n])).any():
+        t = balance_states(A, B, C, sweeps=60)[3]
+        return np.round(np.log2(t)).astype(int)
+    return np.clip(e[:n], -max_log2, max_log2)
+
+
+class _Dense:
+    """sigma_max(G(j w~)) on the balanced, time-scaled realization (w~ = w / w0).
+
+    The robust evaluator: one dense complex solve per frequency (the fallback
+    of :class:`_Modal`). Frequencies passed in are finite and >= 0; w = inf,
+    where the value is sigma_max(D), is handled by the caller.
+    """
+
+    modal = False
+
+    def __init__(self, A, B, C, D, sd):
         self.A, self.B, self.C, self.D = A, B, C, D
-        self.n = A.shape[0]
-        self.sd = float(np.linalg.norm(D, 2)) if D.size else 0.0
-        self.eye = np.eye(self.n)
+        self.n, self.m, self.p = A.shape[0], B.shape[1], C.shape[0]
+        self.sd = sd
         self.count = 0
+        self._long = None
+
+    def _prepare_long(self):
+        L = np.longdouble
+        self._long = (self.A.astype(L), self.B.astype(L), self.C.astype(L), self.D.astype(L))
+        self._abs = (np.abs(self.C), np.abs(self.D))
+        return self._long
 
     def __call__(self, w):
-        """Batched double-precision evaluation at the array ``w`` (inf allowed)."""
-        w = np.atleast_1d(np.asarray(w, dtype=float))
-        out = np.empty(w.size)
-        fin = np.isfinite(w)
-        out[~fin] = self.sd
-        idx = np.flatnonzero(fin)
-        for k in range(0, idx.size, _CHUNK):
-            sel = idx[k:k + _CHUNK]
-            M = 1j * w[sel, None, None] * self.eye[None] - self.A[None]
-            X = np.linalg.solve(M, np.broadcast_to(self.B, (sel.size,) + self.B.shape))
-            G = self.C[None] @ X + self.D[None]
-            if min(G.shape[1:]) == 1:
-                out[sel] = np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
-            else:
-                out[sel] = np.linalg.svd(G, compute_uv=False)[:, 0]
+        """Batched double-precision sigma_max at the finite frequencies ``w`` (1-D array)."""
         self.count += w.size
+        out = np.empty(w.size)
+        eye = np.eye(self.n)
+        for k in range(0, w.size, _CHUNK):
+            wk = w[k:k + _CHUNK]
+            M = 1j * wk[:, None, None] * eye - self.A
+            X = np.linalg.solve(M, np.broadcast_to(self.B, (wk.size,) + self.B.shape))
+            out[k:k + _CHUNK] = _smax_stack(self.C @ X + self.D)
         return out
 
-    def one(self, w: float) -> float:
-        """Scalar fast path (used by the peak refinement)."""
-        self.count += 1
-        if not math.isfinite(w):
-            return self.sd
-        X = np.linalg.solve(1j * w * self.eye - self.A, self.B)
-        return _smax(self.C @ X + self.D)
+    def _refine_dense(self, w, steps=8):
+        """Iterative refinement at one frequency ``w`` with one LU factorization.
 
-    def accurate(self, w: float, steps: int = 8) -> tuple[float, float, float]:
-        """sigma_max with iterative refinement, residuals in extended precision.
-
-        Returns ``(sigma, err, err_plain)``: the refined value, an estimate of
-        its relative error (the last relative correction, which is the error
-        floor once refinement stagnates, plus extended-precision rounding times
-        the cancellation factor || |C| |X| + |D| || / ||G|| of C X + D), and
-        the relative change from the plain double-precision value (an
-        empirical error of :meth:`__call__` at this frequency).
+        Returns ``(sigma, err)``: the refined value and its estimated relative
+        error (see :meth:`accurate`).
         """
-        self.count += 1
-        if not math.isfinite(w):
-            return self.sd, 0.0, 0.0
-        M = 1j * w * self.eye - self.A
-        X = np.linalg.solve(M, self.B)
-        plain = _smax(self.C @ X + self.D)
-        L = np.longdouble
-        Al, Bl, Cl, Dl, wl = (self.A.astype(L), self.B.astype(L), self.C.astype(L),
-                              self.D.astype(L), L(w))
-        xr, xi = X.real.astype(L), X.imag.astype(L)
+        Al, Bl, Cl, Dl = self._long or self._prepare_long()
+        lu = sl.lu_factor(1j * w * np.eye(self.n) - self.A, check_finite=False)
+        X = sl.lu_solve(lu, self.B.astype(complex), check_finite=False)
+        wl = np.longdouble(w)
+        xr, xi = X.real.astype(np.longdouble), X.imag.astype(np.longdouble)
         last, prev = math.inf, math.inf
+        xnorm = float(np.linalg.norm(X))
         for _ in range(steps):
             # residual B - (j w I - A)(xr + j xi), real and imaginary parts
             rr = Bl + wl * xi + Al @ xr
             ri = Al @ xi - wl * xr
-            d = np.linalg.solve(M, rr.astype(float) + 1j * ri.astype(float))
-            xr += d.real.astype(L)
-            xi += d.imag.astype(L)
-            xa = np.hypot(xr.astype(float), xi.astype(float))
-            xnorm = float(np.linalg.norm(xa))
+            d = sl.lu_solve(lu, rr.astype(float) + 1j * ri.astype(float), check_finite=False)
+            xr += d.real
+            xi += d.imag
             prev, last = last, (float(np.linalg.norm(d)) / xnorm if xnorm > 0 else 0.0)
             if last < 1e-18 or last > 0.5 * prev:
                 break  # converged, or stagnating (the realization is too ill-conditioned)
-        Gr, Gi = Cl @ xr + Dl, Cl @ xi
-        G = Gr.astype(float) + 1j * Gi.astype(float)
+        G = (Cl @ xr + Dl).astype(float) + 1j * (Cl @ xi).astype(float)
         sigma = _smax(G)
         if sigma == 0.0:
-            return sigma, (0.0 if plain == 0.0 else math.inf), (0.0 if plain == 0.0 else math.inf)
+            return sigma, (0.0 if last == 0.0 else math.inf)
+        xa = np.hypot(xr.astype(float), xi.astype(float))
+        absC, absD = self._abs
         # once refinement stagnates, the last correction is the size of the error floor
-        cancel = float(np.linalg.norm(np.abs(self.C) @ xa + np.abs(self.D))) / float(
-            np.linalg.norm(G))
-        err = last + 16.0 * float(np.finfo(L).eps) * cancel
-        return sigma, err, abs(plain - sigma) / sigma
+        cancel = float(np.linalg.norm(absC @ xa + absD)) / float(np.linalg.norm(G))
+        return sigma, last + 16.0 * _EPS_LONG * cancel
+
+    def accurate(self, w, plain, tol):
+        """sigma_max with iterative refinement, residuals in extended precision.
+
+        Parameters
+        ----------
+        w : numpy.ndarray
+            Finite scaled frequencies.
+        plain : numpy.ndarray
+            The double-precision values of :meth:`__call__` at ``w`` (the ones
+            the search used).
+        tol : float
+            Error below which a refined value needs no further work (used by
+            :class:`_Modal` to decide on dense refinement).
+
+        Returns
+        -------
+        (sigma, err, err_plain) : tuple of numpy.ndarray
+            The refined values, estimates of their relative error (the last
+            relative correction, which is the error floor once refinement
+            stagnates, plus extended-precision rounding times the cancellation
+            factor || |C| |X| + |D| ||_F / ||G||_F of C X + D), and the relative
+            change from ``plain`` (an empirical error of :meth:`__call__`).
+        """
+        self.count += w.size
+        sig, err = np.empty(w.size), np.empty(w.size)
+        for k in range(w.size):
+            sig[k], err[k] = self._refine_dense(float(w[k]))
+        return sig, err, _rel_change(plain, sig)
+
+
+def _rel_change(plain, sigma):
+    """|plain - sigma| / sigma, elementwise (0 where both vanish, inf where only sigma does)."""
+    if sigma.min() > 0:
+        return np.abs(plain - sigma) / sigma
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.abs(plain - sigma) / sigma
+    return np.where(sigma > 0, out, np.where(plain == 0, 0.0, np.inf))
+
+
+class _Modal(_Dense):
+    """The fast evaluator: G(j w~) = sum_i R_i / (j w~ - lam_i) + D, R_i = (C v_i)(u_i' B).
+
+    Used when the eigenvector matrix V of the scaled, balanced A is well
+    conditioned (:data:`MODAL_KAPPA_MAX`): one eigen-decomposition serves every
+    frequency, and a batch of k frequencies is one (k x n) by (n x p m) complex
+    product. The refined evaluations (:meth:`accurate`) iterate on the residual
+    of the *given* matrices in extended precision, with the modal solve as the
+    approximate inverse, so their accuracy does not rest on V; where that
+    iteration stagnates above ``tol``, the dense refinement is used.
+    """
+
+    modal = True
+
+    def __init__(self, A, B, C, D, sd, lam, V, Vinv):
+        super().__init__(A, B, C, D, sd)
+        self.lam, self.V, self.Vinv = lam, V, Vinv
+        self.VB = Vinv @ B
+        # residues C v_i u_i' B, flattened row-major over (output, input)
+        self.W = ((C @ V).T[:, :, None] * self.VB[:, None, :]).reshape(self.n, self.p * self.m)
+        self.Df = D.ravel()
+
+    def __call__(self, w):
+        self.count += w.size
+        G = np.reciprocal(np.subtract.outer(1j * w, self.lam)) @ self.W
+        G += self.Df
+        return _smax_stack(G.reshape(w.size, self.p, self.m))
+
+    def accurate(self, w, plain, tol):
+        self.count += w.size
+        if self._long is None:
+            self._prepare_long()
+            self._B3 = self._long[1][:, None, :]
+        Al, Cl, Dl = self._long[0], self._long[2], self._long[3]
+        absC, absD = self._abs
+        k, n, m, p = w.size, self.n, self.m, self.p
+        km = k * m
+        # points side by side: column block i (m columns) belongs to w[i]
+        R = np.reciprocal(np.add.outer(-self.lam, 1j * w))[:, :, None]  # (n, k, 1)
+        X = self.V @ (R * self.VB[:, None, :]).reshape(n, km)
+        Rm = np.broadcast_to(R, (n, k, m)).reshape(n, km)
+        ax = np.abs(X).reshape(n, k, m)
+        xn = np.sqrt(np.einsum("ikj,ikj->k", ax, ax))
+        xn[xn == 0] = 1.0
+        Z = np.empty((n, 2, km), dtype=np.longdouble)      # [real; imaginary] parts
+        Z[:, 0], Z[:, 1] = X.real, X.imag
+        Zf = Z.reshape(n, 2 * km)
+        Zr, Zi = Z[:, 0].reshape(n, k, m), Z[:, 1].reshape(n, k, m)
+        wk = w.astype(np.longdouble)[:, None]
+        res = np.empty((n, k, m), dtype=complex)
+        prev = math.inf
+        for _ in range(8):
+            AZ = np.dot(Al, Zf).reshape(n, 2, k, m)
+            res.real = AZ[:, 0] + wk * Zi + self._B3      # B - (j w I - A) X, real part
+            res.imag = AZ[:, 1] - wk * Zr                 # ... imaginary part
+            d = self.V @ (Rm * (self.Vinv @ res.reshape(n, km)))
+            Z[:, 0] += d.real
+            Z[:, 1] += d.imag
+            ad = np.abs(d).reshape(n, k, m)
+            last = np.sqrt(np.einsum("ikj,ikj->k", ad, ad)) / xn
+            worst = float(last.max())
+            # converged (to the extended-precision floor, or so fast that the last
+            # correction bounds the error), or stagnating (see _Dense._refine_dense)
+            if worst < 1e-18 or worst <= 1e-3 * min(tol, prev) or worst > 0.5 * prev:
+                break
+            prev = worst
+        CZ = np.dot(Cl, Zf).reshape(p, 2, k, m)
+        G = np.empty((k, p, m), dtype=complex)
+        G.real = (CZ[:, 0] + Dl[:, None, :]).transpose(1, 0, 2)
+        G.imag = CZ[:, 1].transpose(1, 0, 2)
+        sig = _smax_stack(G)
+        Zd = Zf.astype(float)
+        num = (absC @ np.hypot(Zd[:, :km], Zd[:, km:])).reshape(p, k, m) + absD[:, None, :]
+        num = np.sqrt(np.einsum("ikj,ikj->k", num, num))
+        den = np.abs(G)
+        den = np.sqrt(np.einsum("kij,kij->k", den, den))
+        if den.min() > 0:
+            err = last + (16.0 * _EPS_LONG) * num / den
+        else:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                err = last + (16.0 * _EPS_LONG) * num / den
+            err = np.where(den > 0, err, np.where(last == 0, 0.0, np.inf))
+        if not err.max() <= tol:
+            for i in np.flatnonzero(~(err <= tol)):
+                # the modal inverse was not good enough here: dense refinement
+                s2, e2 = self._refine_dense(float(w[i]))
+                if e2 < err[i]:
+                    sig[i], err[i] = s2, e2
+        return sig, err, _rel_change(plain, sig)
+
+
+def _evaluator(As, Bs, Cs, D, sd, ps, V, ex):
+    """The modal evaluator if the scaled eigenvectors are well conditioned, else dense."""
+    if V is not None:
+        Vs = V * np.ldexp(1.0, -ex)[:, None]     # eigenvectors of the balanced A (exact)
+        Vs /= np.sqrt(np.einsum("ij,ij->j", Vs.real, Vs.real)
+                      + np.einsum("ij,ij->j", Vs.imag, Vs.imag))
+        lu, piv, Vinv, info = lapack.zgesv(Vs, np.eye(Vs.shape[0]))
+        if info == 0:
+            kappa = float(np.abs(Vs).sum(axis=0).max() * np.abs(Vinv).sum(axis=0).max())
+            if kappa <= MODAL_KAPPA_MAX:  # False for nan
+                return _Modal(As, Bs, Cs, D, sd, ps, Vs, Vinv)
+    return _Dense(As, Bs, Cs, D, sd)
 
 
 def _hamiltonian_eigs(A, B, C, D, g):
     """Eigenvalues of the level-g Hamiltonian (module docstring, step 4)."""
-    Cg, Dg = C / g, D / g
-    m, p = B.shape[1], C.shape[0]
-    R = np.eye(m) - Dg.T @ Dg
-    S = np.eye(p) - Dg @ Dg.T
+    n = A.shape[0]
+    Cg = C * (1.0 / g)
     # scalar similarity diag(I / b, b I) balancing the two off-diagonal blocks
-    nb, nc = np.linalg.norm(B), np.linalg.norm(Cg)
+    nb, nc = math.sqrt(np.einsum("ij,ij->", B, B)), math.sqrt(np.einsum("ij,ij->", Cg, Cg))
     beta2 = nc / nb if nb > 0 and nc > 0 else 1.0
-    Ah = A + B @ np.linalg.solve(R, Dg.T @ Cg)
-    H12 = beta2 * (B @ np.linalg.solve(R, B.T))
-    H21 = -(Cg.T @ np.linalg.solve(S, Cg)) / beta2
-    H = np.block([[Ah, H12], [H21, -Ah.T]])
-    return np.linalg.eigvals(H)
-
-
-def _candidates(lams):
-    """Sorted nonnegative candidate crossing frequencies from *all* eigenvalues."""
-    w = np.unique(np.abs(lams.imag))
-    return w[np.isfinite(w)]
-
-
-def _midpoints(w):
-    """Midpoints of consecutive candidates: arithmetic next to 0, geometric elsewhere."""
-    w = np.concatenate([[0.0], w[w > 0]])
-    lo, hi = w[:-1], w[1:]
-    return np.where(lo > 0, np.sqrt(lo * hi), 0.5 * hi)
-
-
-def _refine(f, w_best, s_best, grid):
-    """Bounded Brent maximization of sigma_max between the neighbours of ``w_best``.
-
-    The new point is kept only if it beats ``s_best`` by more than 1e-13
-    relative (evaluation noise), so flat peaks keep their candidate frequency.
-    """
-    if not math.isfinite(w_best):
-        return w_best, s_best
-    grid = grid[np.isfinite(grid)]
-    lo_c = grid[grid < w_best]
-    hi_c = grid[grid > w_best]
-    lo = float(lo_c.max()) if lo_c.size else 0.0
-    hi = float(hi_c.min()) if hi_c.size else (4.0 * w_best if w_best > 0 else 1.0)
-    if w_best > 0:
-        # maximize over t = log(w / w_best): narrow peaks of lightly damped modes
-        # need *relative* frequency resolution (scipy's bounded Brent adds
-        # sqrt(eps) |t| to its tolerance, harmless near t = 0)
-        t_lo = math.log(lo / w_best) if lo > 0 else math.log(1e-3)
-        t_hi = math.log(hi / w_best)
-        res = minimize_scalar(lambda t: -f.one(w_best * math.exp(t)), bounds=(t_lo, t_hi),
-                              method="bounded", options={"xatol": 1e-13, "maxiter": 100})
-        w_new = w_best * math.exp(res.x)
+    H = np.empty((2 * n, 2 * n), order="F")
+    if D.any():
+        Dg = D * (1.0 / g)
+        R = np.eye(B.shape[1]) - Dg.T @ Dg
+        S = np.eye(C.shape[0]) - Dg @ Dg.T
+        RiB = np.linalg.solve(R, np.hstack([Dg.T @ Cg, B.T]))
+        Ah = A + B @ RiB[:, :n]
+        H[:n, n:] = beta2 * (B @ RiB[:, n:])
+        H[n:, :n] = (Cg.T @ np.linalg.solve(S, Cg)) * (-1.0 / beta2)
     else:
-        res = minimize_scalar(lambda x: -f.one(x), bounds=(0.0, hi), method="bounded",
-                              options={"xatol": 1e-12 * hi, "maxiter": 100})
-        w_new = float(res.x)
-    s_new = float(-res.fun)
-    if s_new > s_best * (1.0 + 1e-13):
-        return w_new, s_new
-    return w_best, s_best
+        Ah = A
+        H[:n, n:] = beta2 * (B @ B.T)
+        H[n:, :n] = (Cg.T @ Cg) * (-1.0 / beta2)
+    H[:n, :n] = Ah
+    H[n:, n:] = -Ah.T
+    wr, wi, _, _, info = lapack.dgeev(H, compute_vl=0, compute_vr=0)
+    if info != 0:
+        return np.linalg.eigvals(H)
+    return wr + 1j * wi
+
+
+def _polish(f, starts, gtol, max_iter=40):
+    """Safeguarded local maximization of sigma_max in log-frequency, all starts batched.
+
+    Each start is ``(w, s, lo, hi, h)``: a frequency and its value, the bracket
+    ``[lo, hi]`` (``lo = 0`` and ``hi = inf`` allowed) and an initial step ``h``
+    in t = log w. Each iteration evaluates sigma_max at the centre and at
+    t -+ h, fits the interpolating parabola and jumps to its vertex when it is
+    concave (a Newton step with finite-difference derivatives, superlinear as h
+    shrinks with the step), or climbs by 2 h otherwise. Log-frequency resolves
+    the narrow peaks of lightly damped modes (relative width ~ the damping
+    ratio, where ``h`` comes from). A start stops when the parabola predicts a
+    relative gain below ``gtol``, when its best value plus twice the predicted
+    gain stays below the best value of another start, when its second
+    difference is at the rounding level, or at its bracket's end. All active
+    starts share one batched evaluation per iteration; the bookkeeping is
+    scalar (a handful of starts).
+
+    Returns
+    -------
+    (w_best, s_best) : (float, float)
+        The best point seen over all starts (never worse than the best start;
+        starts at w = 0 or w = inf are not moved).
+    """
+    exp, log = math.exp, math.log
+    best_w, best_s = starts[0][0], starts[0][1]
+    state = []  # [t, h, a, b, own best value]
+    for w, s, lo, hi, h in starts:
+        if s > best_s:
+            best_w, best_s = w, s
+        if not (w > 0 and math.isfinite(w)):
+            continue
+        t = log(w)
+        a = min(log(lo), t) if lo > 0 else t - 6.907755278982137  # log(1e3)
+        b = max(log(hi), t) if math.isfinite(hi) else t + 1.3862943611198906  # log(4)
+        if b > a:
+            state.append([t, min(max(h, 1e-12), max(0.25 * (b - a), 1e-12)), a, b, s])
+    for _ in range(max_iter):
+        if not state:
+            break
+        pts = []
+        for t, h, a, b, _s in state:
+            pts += [exp(max(t - h, a)), exp(t), exp(min(t + h, b))]
+        v = f(np.array(pts)).tolist()
+        q_best = max(range(len(v)), key=v.__getitem__)
+        if v[q_best] > best_s:
+            best_w, best_s = pts[q_best], v[q_best]
+        keep = []
+        for q, st in enumerate(state):
+            tc, h, a, b, own = st
+            fm, fc, fp = v[3 * q:3 * q + 3]
+            own = st[4] = max(own, fm, fc, fp)
+            hl, hr = tc - log(pts[3 * q]), log(pts[3 * q + 2]) - tc
+            if not (hl > 0 and hr > 0):
+                continue  # squeezed against the bracket: done
+            if abs(fp - 2.0 * fc + fm) <= 1e-13 * abs(fc):
+                continue  # flat to rounding: nothing left to gain
+            den = hl * hr * (hl + hr)
+            d1 = (hl * hl * (fp - fc) + hr * hr * (fc - fm)) / den
+            d2 = 2.0 * (hl * (fp - fc) - hr * (fc - fm)) / den
+            if d2 < 0:
+                gain = 0.5 * d1 * d1 / -d2
+                if gain <= gtol * abs(fc) or (own < best_s and fc + 2.0 * gain < best_s):
+                    continue  # the vertex gains less than gtol, or cannot win
+                step = min(max(-d1 / d2, -8.0 * h), 8.0 * h)
+                h_new = min(max(abs(step), 1e-3 * h), h)
+            else:
+                step = 2.0 * h if d1 > 0 else -2.0 * h
+                h_new = 2.0 * h
+            t_new = min(max(tc + step, a), b)
+            if t_new == tc:
+                continue
+            st[0], st[1] = t_new, h_new
+            keep.append(st)
+        state = keep
+    return best_w, best_s
+
+
+def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
+    """Steps 3-6 on the scaled realization with evaluator ``f``.
+
+    Returns ``(value, w_peak, upper, tested, iterations, axis, err, e_plain)``
+    (``w_peak`` scaled), or ``None`` if G vanishes identically.
+    """
+    n, sd = As.shape[0], f.sd
+    gtol = 1e-5 * rtol  # peaks are polished until the parabola predicts less (relative)
+    # ---- step 3: initial lower bound on 0, |p|, |Im p| (each with its pole's damping
+    # ratio, the relative width of its peak) and inf (value sigma_max(D))
+    ph = ps[ps.imag >= 0]  # one pole of each conjugate pair
+    mags = np.abs(ph)
+    zeta = -ph.real / np.where(mags > 0, mags, 1.0)
+    w = np.concatenate([[0.0], mags, ph.imag])
+    order = w.argsort(kind="stable")
+    grid = w[order]
+    keep = np.empty(grid.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(grid[1:], grid[:-1], out=keep[1:])
+    grid, zeta0 = grid[keep], np.concatenate([[1.0], zeta, zeta])[order][keep]
+    vals = f(grid)
+    k = int(vals.argmax())
+    lower, w_peak = float(vals[k]), float(grid[k])
+    if sd > lower:
+        lower, w_peak = sd, math.inf
+    if lower == 0.0:
+        # a nonzero rational matrix of McMillan degree n cannot vanish at n + 1 points
+        g2 = np.logspace(-3, 3, n + 2)
+        v2 = f(g2)
+        k = int(v2.argmax())
+        lower, w_peak = float(v2[k]), float(g2[k])
+        if lower == 0.0:
+            return None
+    if sd > 0 and lower <= sd * (1.0 + D_NEAR):
+        # the feed-through (nearly) dominates: an interior peak slightly above it is what the
+        # ill-conditioned Hamiltonian near sigma_max(D) would miss, so look for one on a grid
+        am = np.abs(ps)
+        lo_w, hi_w = float(am.min()), float(am.max())
+        lo_w, hi_w = (lo_w if lo_w > 0 else 1e-3 * hi_w) / 10.0, 10.0 * hi_w
+        num = int(min(400, max(20, GRID_PER_DECADE * math.log10(hi_w / lo_w))))
+        g2 = np.logspace(math.log10(lo_w), math.log10(hi_w), num)
+        order = np.concatenate([grid, g2]).argsort(kind="stable")
+        grid = np.concatenate([grid, g2])[order]
+        vals = np.concatenate([vals, f(g2)])[order]
+        zeta0 = np.concatenate([zeta0, np.full(g2.size, 0.25)])[order]
+        k = int(vals.argmax())
+        if vals[k] > lower:
+            lower, w_peak = float(vals[k]), float(grid[k])
+    # polish the largest interior local maxima together (the value at inf is sigma_max(D))
+    gl, vl, zl = grid.tolist() + [math.inf], vals.tolist() + [sd], zeta0.tolist()
+    peaks = [i for i in range(1, len(gl) - 1) if vl[i] >= vl[i - 1] and vl[i] >= vl[i + 1]]
+    if peaks:
+        peaks.sort(key=vl.__getitem__, reverse=True)
+        starts = [(gl[i], vl[i], gl[i - 1], gl[i + 1], 0.5 * zl[i]) for i in peaks[:POLISH_STARTS]]
+        wp, sp = _polish(f, starts, gtol)
+        if sp > lower:
+            lower, w_peak = sp, wp
+
+    # ---- steps 4-6: level tests, decided on refined evaluations. The current peak is
+    # refined together with the test's decisive points (one batch per test).
+    half = 0.5 * rtol
+    acc_tol = 2.5e-4 * rtol  # a refined value this accurate needs no dense refinement
+    upper, axis, tested, it = math.inf, math.nan, False, 0
+    err = e_plain = 0.0
+    value, w_value = (sd, math.inf) if sd > 0 else (0.0, 0.0)  # best refined value and where
+    while it < max_iter:
+        it += 1
+        level = max(lower * (1.0 + half), sd * (1.0 + D_LEVEL_MARGIN))
+        lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
+        axis = float((np.abs(lams.real) / np.maximum(np.abs(lams), 1.0)).min())
+        cand = np.unique(np.abs(lams.imag))
+        pos = cand[cand > 0]
+        mids = np.sqrt(pos[:-1] * pos[1:])
+        head = [w_peak] if math.isfinite(w_peak) else []
+        if pos.size:
+            head.append(0.5 * float(pos[0]))  # the midpoint next to w = 0 is arithmetic
+        pts = np.concatenate([head, cand, mids])
+        vals = f(pts)
+        j = int(vals.argmax())
+        if vals[j] <= level * (1.0 + max(PROGRESS_MARGIN, 10.0 * e_plain)):
+            # refine the peak and the three largest, then every point that the observed
+            # double-precision error could lift to the level
+            acc = np.full(pts.size, -math.inf)
+            done = np.zeros(pts.size, dtype=bool)
+            todo = vals.argsort()[-3:]
+            if math.isfinite(w_peak) and 0 not in todo:
+                todo = np.append(todo, 0)
+            while todo.size:
+                s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+                acc[todo], done[todo] = s_, True
+                err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
+                todo = np.flatnonzero((vals * (1.0 + 10.0 * e_plain) >= level) & ~done)
+            j = int(acc.argmax())
+            if acc[j] > value:
+                value, w_value = float(acc[j]), float(pts[j])
+            if acc[j] < level:
+                if level <= (1.0 + rtol) * value:
+                    upper, tested = level, True
+                    break
+                # the refined peak is lower than its double value by more than rtol / 2:
+                # test again from the refined value
+                lower, w_peak = value, w_value
+                continue
+        # progress: sigma_max(pts[j]) >= level > lower; polish it between its neighbours
+        wj = float(pts[j])
+        i = int(np.searchsorted(cand, wj))
+        lo_n = float(cand[i - 1]) if i > 0 else 0.0
+        i = int(np.searchsorted(cand, wj, side="right"))
+        hi_n = float(cand[i]) if i < cand.size else math.inf
+        span = math.log(hi_n / lo_n) if lo_n > 0 and math.isfinite(hi_n) else 1.0
+        w_peak, lower = _polish(f, [(wj, float(vals[j]), lo_n, hi_n, 0.25 * span)], gtol)
+    return value, w_value, upper, tested, it, axis, err, e_plain
 
 
 # --------------------------------------------------------------------------- public API
+
 
 
 def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> NormCertificate:
@@ -405,7 +781,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         raise ParameterError(f"max_iter = {max_iter!r}; allowed range: integer >= 1")
     A, B, C, D = _as_statespace(sys)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    sd = float(np.linalg.norm(D, 2)) if D.size else 0.0
+    sd = _smax(D) if D.size else 0.0
 
     def result(value, omega, lower, upper, certified, stable, abscissa, it, ev, w0, axis, err,
                err_plain, msg):
@@ -421,85 +797,35 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
                       "static gain: ||D||_2")
 
     # ---- step 2: time scaling s = w0 s~ (w0 a power of two, so exact) and balancing
-    poles = np.linalg.eigvals(A)  # LAPACK geev balances A internally
+    poles, V = _eig_with_vectors(A)  # LAPACK geev balances A internally
     mags = np.abs(poles)
     nz = mags[mags > 1e3 * _EPS * max(1.0, float(mags.max()))]
     w0 = 2.0 ** round(0.5 * math.log2(float(nz.min() * nz.max()))) if nz.size else 1.0
-    As, Bs, Cs, _ = balance_states(A / w0, B / w0, C, sweeps=60)
-    ps = poles / w0
     # ---- step 1: stability (the package's one test, hinf_casadi.lft.is_stable)
     abscissa = float(poles.real.max())
     if not is_stable(poles):
         return result(math.inf, math.nan, math.inf, math.inf, True, False, abscissa, 0, 0, w0,
                       math.nan, 0.0, 0.0,
                       "unstable: a pole has Re p >= -(1e-12 |p| + 100 eps max|p|)")
-    f = _Evaluator(As, Bs, Cs, D)
+    A1, B1 = A / w0, B / w0
+    ex = _balance_exponents(A1, B1, C)
+    As = np.ldexp(A1, ex[None, :] - ex[:, None])
+    Bs, Cs = np.ldexp(B1, -ex[:, None]), np.ldexp(C, ex[None, :])
+    ps = poles / w0
 
-    # ---- step 3: initial lower bound
-    cand0 = np.unique(np.concatenate([[0.0, math.inf], np.abs(ps), np.abs(ps.imag)]))
-    vals = f(cand0)
-    k = int(np.argmax(vals))
-    lower, w_peak = float(vals[k]), float(cand0[k])
-    if lower == 0.0:
-        # a nonzero rational matrix of McMillan degree n cannot vanish at n + 1 points
-        grid = np.logspace(-3, 3, n + 2)
-        vals = f(grid)
-        k = int(np.argmax(vals))
-        lower, w_peak = float(vals[k]), float(grid[k])
-        if lower == 0.0:
-            return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, 0, f.count, w0, math.nan,
-                          0.0, 0.0, "G(s) = 0 identically (vanishes at n + 2 frequencies)")
-    if f.sd > 0 and lower <= f.sd * (1.0 + D_NEAR):
-        # the feed-through (nearly) dominates: an interior peak slightly above it is what the
-        # ill-conditioned Hamiltonian near sigma_max(D) would miss, so look for one on a grid
-        lo_w, hi_w = float(np.abs(ps).min()), float(np.abs(ps).max())
-        lo_w, hi_w = (lo_w if lo_w > 0 else 1e-3 * hi_w) / 10.0, 10.0 * hi_w
-        num = int(min(400, max(20, GRID_PER_DECADE * math.log10(hi_w / lo_w))))
-        grid = np.logspace(math.log10(lo_w), math.log10(hi_w), num)
-        gv = f(grid)
-        kg = int(np.argmax(gv))
-        if gv[kg] > lower:
-            lower, w_peak = float(gv[kg]), float(grid[kg])
-            cand0 = np.unique(np.concatenate([cand0, grid]))
-    w_peak, lower = _refine(f, w_peak, lower, cand0)
-
-    # ---- steps 4-6: level tests, decided on refined evaluations
-    half = 0.5 * rtol_f
-    upper, axis, tested, it = math.inf, math.nan, False, 0
-    lower, err, e_plain = f.accurate(w_peak)
-    while it < max_iter:
-        it += 1
-        level = max(lower * (1.0 + half), f.sd * (1.0 + D_LEVEL_MARGIN))
-        lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
-        axis = float(np.min(np.abs(lams.real) / np.maximum(np.abs(lams), 1.0)))
-        cand = _candidates(lams)
-        pts = np.concatenate([cand, _midpoints(cand)])
-        vals = f(pts)
-        # refine the three largest, then every point that the observed
-        # double-precision error could lift to the level
-        acc = {}
-        todo = [int(j) for j in np.argsort(vals)[::-1][:3]]
-        while todo:
-            for j in todo:
-                acc[j] = f.accurate(float(pts[j]))
-            e_plain = max(e_plain, max(a[2] for a in acc.values()))
-            reach = np.flatnonzero(vals * (1.0 + 10.0 * e_plain) >= level)
-            todo = [int(j) for j in reach if int(j) not in acc]
-        err = max(err, max(a[1] for a in acc.values()))
-        j = max(acc, key=lambda i: acc[i][0])
-        if acc[j][0] < level:
-            upper, tested = level, True
-            break
-        # progress: acc[j] >= level > lower; polish it in double, keep the refined value
-        w_new, _ = _refine(f, float(pts[j]), float(vals[j]), cand)
-        s_new, e_new, ep_new = f.accurate(w_new)
-        if s_new >= acc[j][0]:
-            lower, w_peak = s_new, w_new
-            err, e_plain = max(err, e_new), max(e_plain, ep_new)
-        else:
-            lower, w_peak = acc[j][0], float(pts[j])
-
-    value = lower  # refined sigma_max(G(j w_peak)): an attained value
+    f = _evaluator(As, Bs, Cs, D, sd, ps, V, ex)
+    found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
+    count = f.count
+    if f.modal and found is not None and not found[7] <= MODAL_ERROR_MAX:
+        # the modal evaluations were less accurate than they must be: dense solves
+        f = _Dense(As, Bs, Cs, D, sd)
+        found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
+        count += f.count
+    if found is None:
+        return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, 0, count, w0, math.nan,
+                      0.0, 0.0, "G(s) = 0 identically (vanishes at n + 2 frequencies)")
+    value, w_peak, upper, tested, it, axis, err, e_plain = found
+    lower = value  # refined sigma_max(G(j w_peak)): an attained value
     certified = (tested and err <= 0.25 * rtol_f and e_plain <= PLAIN_ERROR_MAX
                  and upper <= (1.0 + rtol_f) * value)
     if certified:
@@ -514,7 +840,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
     else:
         msg = (f"NOT certified within rtol = {rtol_f:g} after {it} level tests; "
                f"{value:.10g} is an attained lower bound")
-    return result(value, w_peak * w0, lower, upper, certified, True, abscissa, it, f.count, w0,
+    return result(value, w_peak * w0, lower, upper, certified, True, abscissa, it, count, w0,
                   axis, err, e_plain, msg)
 
 
