@@ -226,25 +226,21 @@ def _smax(G):
 def _smax_stack(G):
     """Largest singular value of each matrix of the stack ``G`` (shape (k, p, m)).
 
-    Vectors: Euclidean norm. min(p, m) = 2: the larger eigenvalue of the 2 x 2
-    Gram matrix in closed form (the *largest* eigenvalue of a Gram matrix is
-    computed to relative accuracy ~eps; only the smallest one suffers from the
-    squaring). Otherwise a batched SVD.
+    Scalars: modulus. Vectors: Euclidean norm. min(p, m) = 2: the larger
+    eigenvalue of the 2 x 2 Gram matrix in closed form (the *largest*
+    eigenvalue of a Gram matrix is computed to relative accuracy ~eps; only the
+    smallest one suffers from the squaring). Otherwise a batched SVD.
     """
     k, p, m = G.shape
+    if p * m == 1:
+        return np.abs(G.reshape(k))
     if p == 1 or m == 1:
-        Gv = G.reshape(k, p * m)
-        return np.sqrt(np.einsum("ij,ij->i", Gv.real, Gv.real)
-                       + np.einsum("ij,ij->i", Gv.imag, Gv.imag))
+        a = np.abs(G.reshape(k, p * m))
+        return np.sqrt((a * a).sum(axis=1))
     if min(p, m) == 2:
-        if m == 2:
-            M = np.einsum("kab,kac->kbc", G.conj(), G)
-        else:
-            M = np.einsum("kab,kcb->kac", G, G.conj())
+        M = G.conj().swapaxes(1, 2) @ G if m == 2 else G @ G.conj().swapaxes(1, 2)
         a, d = M[:, 0, 0].real, M[:, 1, 1].real
-        h = a - d
-        b = np.abs(M[:, 0, 1])
-        return np.sqrt(0.5 * (a + d + np.sqrt(h * h + 4.0 * b * b)))
+        return np.sqrt(0.5 * (a + d + np.hypot(a - d, 2.0 * np.abs(M[:, 0, 1]))))
     return np.linalg.svd(G, compute_uv=False)[:, 0]
 
 
@@ -285,11 +281,12 @@ def _balance_exponents(A, B, C, max_log2=60):
     M[:n, n:n + m] = B
     M[n + m:, :n] = C
     _, _, _, scale, info = lapack.dgebal(M, scale=1, permute=0, overwrite_a=1)
-    e = np.frexp(scale)[1] - 1  # scale = 2^e exactly
-    if info != 0 or e[n:].any() or (scale[:n] != np.ldexp(1.0, e[:n])).any():
+    mant, e = np.frexp(scale)  # scale = 2^(e - 1) exactly when every mantissa is 1/2
+    if info != 0 or (mant != 0.5).any() or (e[n:] != 1).any():
         t = balance_states(A, B, C, sweeps=60)[3]
         return np.round(np.log2(t)).astype(int)
-    return np.clip(e[:n], -max_log2, max_log2)
+    e = e[:n] - 1
+    return np.minimum(np.maximum(e, -max_log2), max_log2)
 
 
 class _Dense:
@@ -420,61 +417,67 @@ class _Modal(_Dense):
         # residues C v_i u_i' B, flattened row-major over (output, input)
         self.W = ((C @ V).T[:, :, None] * self.VB[:, None, :]).reshape(self.n, self.p * self.m)
         self.Df = D.ravel()
+        self._tiles = {}
 
     def __call__(self, w):
         self.count += w.size
-        G = np.reciprocal(np.subtract.outer(1j * w, self.lam)) @ self.W
+        G = (1.0 / (1j * w[:, None] - self.lam)) @ self.W
         G += self.Df
         return _smax_stack(G.reshape(w.size, self.p, self.m))
 
+    def _tiled(self, k):
+        """Per batch size k: B (extended precision) and |D| repeated for k points."""
+        got = self._tiles.get(k)
+        if got is None:
+            Al, Bl, Cl, Dl = self._long or self._prepare_long()
+            got = self._tiles[k] = (np.tile(Bl, k), np.tile(Dl, k), np.tile(self._abs[1], k))
+        return got
+
     def accurate(self, w, plain, tol):
         self.count += w.size
-        if self._long is None:
-            self._prepare_long()
-            self._B3 = self._long[1][:, None, :]
-        Al, Cl, Dl = self._long[0], self._long[2], self._long[3]
-        absC, absD = self._abs
+        Bt, Dt, absDt = self._tiled(w.size)
+        Al, _, Cl, _ = self._long
         k, n, m, p = w.size, self.n, self.m, self.p
         km = k * m
-        # points side by side: column block i (m columns) belongs to w[i]
-        R = np.reciprocal(np.add.outer(-self.lam, 1j * w))[:, :, None]  # (n, k, 1)
-        X = self.V @ (R * self.VB[:, None, :]).reshape(n, km)
-        Rm = np.broadcast_to(R, (n, k, m)).reshape(n, km)
-        ax = np.abs(X).reshape(n, k, m)
-        xn = np.sqrt(np.einsum("ikj,ikj->k", ax, ax))
-        xn[xn == 0] = 1.0
-        Z = np.empty((n, 2, km), dtype=np.longdouble)      # [real; imaginary] parts
-        Z[:, 0], Z[:, 1] = X.real, X.imag
-        Zf = Z.reshape(n, 2 * km)
-        Zr, Zi = Z[:, 0].reshape(n, k, m), Z[:, 1].reshape(n, k, m)
-        wk = w.astype(np.longdouble)[:, None]
-        res = np.empty((n, k, m), dtype=complex)
+        # points side by side: columns i m ... (i + 1) m - 1 belong to w[i]
+        R = 1.0 / (1j * w - self.lam[:, None])                          # (n, k)
+        if m > 1:
+            R = np.repeat(R, m, axis=1)                                  # (n, k m)
+        X = self.V @ (R * self.VB[:, np.arange(km) % m])
+        ax = np.abs(X)
+        axm = ax.max(axis=0)
+        axm[axm == 0] = 1.0
+        Z = np.empty((n, 2 * km), dtype=np.longdouble)   # [real | imaginary] parts
+        Z[:, :km], Z[:, km:] = X.real, X.imag
+        Zr, Zi = Z[:, :km], Z[:, km:]
+        wk = np.repeat(w, m).astype(np.longdouble) if m > 1 else w.astype(np.longdouble)
+        res = np.empty((n, km), dtype=complex)
         prev = math.inf
         for _ in range(8):
-            AZ = np.dot(Al, Zf).reshape(n, 2, k, m)
-            res.real = AZ[:, 0] + wk * Zi + self._B3      # B - (j w I - A) X, real part
-            res.imag = AZ[:, 1] - wk * Zr                 # ... imaginary part
-            d = self.V @ (Rm * (self.Vinv @ res.reshape(n, km)))
-            Z[:, 0] += d.real
-            Z[:, 1] += d.imag
-            ad = np.abs(d).reshape(n, k, m)
-            last = np.sqrt(np.einsum("ikj,ikj->k", ad, ad)) / xn
-            worst = float(last.max())
+            AZ = np.dot(Al, Z)
+            res.real = AZ[:, :km] + wk * Zi + Bt     # B - (j w I - A) X, real part
+            res.imag = AZ[:, km:] - wk * Zr          # ... imaginary part
+            d = self.V @ (R * (self.Vinv @ res))
+            Zr += d.real
+            Zi += d.imag
+            col = np.abs(d).max(axis=0) / axm        # relative corrections, per column
+            worst = float(col.max())
             # converged (to the extended-precision floor, or so fast that the last
             # correction bounds the error), or stagnating (see _Dense._refine_dense)
             if worst < 1e-18 or worst <= 1e-3 * min(tol, prev) or worst > 0.5 * prev:
                 break
             prev = worst
-        CZ = np.dot(Cl, Zf).reshape(p, 2, k, m)
-        G = np.empty((k, p, m), dtype=complex)
-        G.real = (CZ[:, 0] + Dl[:, None, :]).transpose(1, 0, 2)
-        G.imag = CZ[:, 1].transpose(1, 0, 2)
-        sig = _smax_stack(G)
-        Zd = Zf.astype(float)
-        num = (absC @ np.hypot(Zd[:, :km], Zd[:, km:])).reshape(p, k, m) + absD[:, None, :]
-        num = np.sqrt(np.einsum("ikj,ikj->k", num, num))
-        den = np.abs(G)
-        den = np.sqrt(np.einsum("kij,kij->k", den, den))
+        last = col.reshape(k, m).max(axis=1) if m > 1 else col
+        CZ = np.dot(Cl, Z)
+        G = np.empty((p, km), dtype=complex)
+        G.real, G.imag = CZ[:, :km] + Dt, CZ[:, km:]
+        sig = _smax_stack(G.reshape(p, k, m).transpose(1, 0, 2))
+        # extended-precision rounding times the cancellation factor
+        # || |C| |X| + |D| ||_F / ||G||_F of C X + D (as in _Dense._refine_dense)
+        num = self._abs[0] @ ax + absDt
+        num = np.sqrt((num * num).reshape(p, k, m).sum(axis=(0, 2)))
+        ag = np.abs(G)
+        den = np.sqrt((ag * ag).reshape(p, k, m).sum(axis=(0, 2)))
         if den.min() > 0:
             err = last + (16.0 * _EPS_LONG) * num / den
         else:
@@ -494,36 +497,45 @@ def _evaluator(As, Bs, Cs, D, sd, ps, V, ex):
     """The modal evaluator if the scaled eigenvectors are well conditioned, else dense."""
     if V is not None:
         Vs = V * np.ldexp(1.0, -ex)[:, None]     # eigenvectors of the balanced A (exact)
-        Vs /= np.sqrt(np.einsum("ij,ij->j", Vs.real, Vs.real)
-                      + np.einsum("ij,ij->j", Vs.imag, Vs.imag))
-        lu, piv, Vinv, info = lapack.zgesv(Vs, np.eye(Vs.shape[0]))
+        a = np.abs(Vs)
+        Vs /= np.sqrt((a * a).sum(axis=0))       # unit columns (near-optimal for cond)
+        _, _, Vinv, info = lapack.zgesv(Vs, np.eye(Vs.shape[0]))
         if info == 0:
-            kappa = float(np.abs(Vs).sum(axis=0).max() * np.abs(Vinv).sum(axis=0).max())
+            # 1-norm condition number (the columns of Vs have unit 2-norm)
+            kappa = float((a.sum(axis=0) / np.sqrt((a * a).sum(axis=0))).max()
+                          * np.abs(Vinv).sum(axis=0).max())
             if kappa <= MODAL_KAPPA_MAX:  # False for nan
                 return _Modal(As, Bs, Cs, D, sd, ps, Vs, Vinv)
     return _Dense(As, Bs, Cs, D, sd)
 
 
 def _hamiltonian_eigs(A, B, C, D, g):
-    """Eigenvalues of the level-g Hamiltonian (module docstring, step 4)."""
+    """Eigenvalues of the level-g Hamiltonian (module docstring, step 4).
+
+    (C~' S^-1 C~ is formed as C~'C~ + (D~'C~)' R^-1 (D~'C~), one solve with R.)
+    """
     n = A.shape[0]
-    Cg = C * (1.0 / g)
+    ig = 1.0 / g
+    Cg = C * ig
     # scalar similarity diag(I / b, b I) balancing the two off-diagonal blocks
-    nb, nc = math.sqrt(np.einsum("ij,ij->", B, B)), math.sqrt(np.einsum("ij,ij->", Cg, Cg))
-    beta2 = nc / nb if nb > 0 and nc > 0 else 1.0
-    H = np.empty((2 * n, 2 * n), order="F")
+    b1, c1 = B.ravel(), Cg.ravel()
+    nb, nc = float(b1 @ b1), float(c1 @ c1)
+    beta2 = math.sqrt(nc / nb) if nb > 0 and nc > 0 else 1.0
+    H = np.empty((2 * n, 2 * n))
     if D.any():
-        Dg = D * (1.0 / g)
+        Dg = D * ig
+        DC = Dg.T @ Cg
         R = np.eye(B.shape[1]) - Dg.T @ Dg
-        S = np.eye(C.shape[0]) - Dg @ Dg.T
-        RiB = np.linalg.solve(R, np.hstack([Dg.T @ Cg, B.T]))
-        Ah = A + B @ RiB[:, :n]
-        H[:n, n:] = beta2 * (B @ RiB[:, n:])
-        H[n:, :n] = (Cg.T @ np.linalg.solve(S, Cg)) * (-1.0 / beta2)
+        _, _, X, info = lapack.dgesv(R, np.hstack([DC, B.T]))
+        if info != 0:
+            X = np.linalg.solve(R, np.hstack([DC, B.T]))
+        Ah = A + B @ X[:, :n]
+        H[:n, n:] = B @ X[:, n:] * beta2
+        H[n:, :n] = (Cg.T @ Cg + DC.T @ X[:, :n]) * (-1.0 / beta2)
     else:
         Ah = A
-        H[:n, n:] = beta2 * (B @ B.T)
-        H[n:, :n] = (Cg.T @ Cg) * (-1.0 / beta2)
+        H[:n, n:] = B @ B.T * beta2
+        H[n:, :n] = Cg.T @ Cg * (-1.0 / beta2)
     H[:n, :n] = Ah
     H[n:, n:] = -Ah.T
     wr, wi, _, _, info = lapack.dgeev(H, compute_vl=0, compute_vr=0)
@@ -679,13 +691,14 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
         level = max(lower * (1.0 + half), sd * (1.0 + D_LEVEL_MARGIN))
         lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
         axis = float((np.abs(lams.real) / np.maximum(np.abs(lams), 1.0)).min())
-        cand = np.unique(np.abs(lams.imag))
-        pos = cand[cand > 0]
-        mids = np.sqrt(pos[:-1] * pos[1:])
+        # candidates (sorted, repeats kept: a repeat costs one evaluation) and midpoints:
+        # geometric, arithmetic next to w = 0
+        cand = np.sort(np.abs(lams.imag))
         head = [w_peak] if math.isfinite(w_peak) else []
-        if pos.size:
-            head.append(0.5 * float(pos[0]))  # the midpoint next to w = 0 is arithmetic
-        pts = np.concatenate([head, cand, mids])
+        i0 = int(np.searchsorted(cand, 0.0, side="right"))
+        if i0 < cand.size:
+            head.append(0.5 * float(cand[i0]))
+        pts = np.concatenate([head, cand, np.sqrt(cand[:-1] * cand[1:])])
         vals = f(pts)
         j = int(vals.argmax())
         if vals[j] <= level * (1.0 + max(PROGRESS_MARGIN, 10.0 * e_plain)):
@@ -714,17 +727,16 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
                 continue
         # progress: sigma_max(pts[j]) >= level > lower; polish it between its neighbours
         wj = float(pts[j])
-        i = int(np.searchsorted(cand, wj))
+        i = int(np.searchsorted(cand, wj, side="left"))
+        i2 = int(np.searchsorted(cand, wj, side="right"))
         lo_n = float(cand[i - 1]) if i > 0 else 0.0
-        i = int(np.searchsorted(cand, wj, side="right"))
-        hi_n = float(cand[i]) if i < cand.size else math.inf
+        hi_n = float(cand[i2]) if i2 < cand.size else math.inf
         span = math.log(hi_n / lo_n) if lo_n > 0 and math.isfinite(hi_n) else 1.0
         w_peak, lower = _polish(f, [(wj, float(vals[j]), lo_n, hi_n, 0.25 * span)], gtol)
     return value, w_value, upper, tested, it, axis, err, e_plain
 
 
 # --------------------------------------------------------------------------- public API
-
 
 
 def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> NormCertificate:
