@@ -1,28 +1,52 @@
-"""Benchmark: hinf_casadi.hinf_norm against SLICOT AB13DD and a dense sweep.
+"""Benchmark: hinf_norm against SLICOT AB13DD, and the Riccati full-order path against SB10AD.
 
-Run from the repository root (re-run on a quiet machine for final numbers):
+Run from the repository root (re-run on a quiet machine for final numbers)::
 
-    python benchmarks/bench_norm.py [--repeats 30]
+    python benchmarks/bench_norm.py [--repeats 200] [--riccati-repeats 30] [--quick]
+                                    [--out bench_out] [--update-results]
+
+Goals (issue 22, part 4): ``hinf_norm`` <= 1.5 x AB13DD on the paper's loops, and the
+Riccati full-order path (``synthesize(plant)``) <= 1 x SB10AD job=1.
 
 Systems (all seeded, built outside the timed region):
 
-* ``paper-loop``: the paper's Controller 2 plant (+-50 %, Q = 0.32, R = 1.4e4),
-  scaled (time 1e4, u 1e-3, y 1e5), SB10AD job=1 controller mapped back,
-  closed loop with 8 + 8 states (poles ~21 Hz ... 42 kHz);
+* ``paper-k1``, ``paper-k2``, ``paper-k4``: the paper's Controller 2 plant closed with the
+  committed fixed-order designs of orders 1, 2 and 4
+  (``benchmarks/results/full_vs_reduced_paper_controller2.json``);
+* ``paper-full``: the same plant closed with ``synthesize(plant)`` (Riccati, order 8);
+* ``paper-sb10ad``: the plant scaled (time 1e4, u 1e-3, y 1e5), SB10AD job=1 controller
+  mapped back (16 states, poles ~21 Hz ... 42 kHz, the loop of ``tests/test_norms.py``);
 * ``random-n{6,12,24}``: seeded random stable MIMO systems (2 inputs, 3 outputs);
-* ``light-n8``: four modes with damping ratios 1e-4 ... 2e-2 (MIMO, D != 0).
+* ``light-n8``: four modes with damping ratios 1e-5 ... 2e-2 (MIMO, D != 0);
+* ``zeta1e-8``: four modes, one with damping ratio 1e-8, mixed by a similarity (seed 1):
+  AB13DD's returned value differs from the exact sigma_max at its own peak frequency by
+  ~2e-4 (recorded as ``ab13dd_value_error``), hinf_norm's is certified.
 
-For each system and method: median wall time per call, interquartile range,
-ratio of medians to AB13DD (``control.norm(sys, "inf")``) measured in the same
-run, and the relative difference of the returned value from hinf_norm's.
+Timing: the methods of one system are called in interleaved rounds (one call of each per
+round, after a warm-up), so that load on a shared machine hits all of them alike; reported
+are the median per call, the interquartile range and the ratio of medians to the baseline
+(AB13DD via ``control.linfnorm``; slycot's ``ab13dd`` called directly is listed too).
+The Riccati rows compare ``synthesize(plant)`` (assumption checks, scaling, gamma
+bisection, SB10AD job=4 controller, certificate) and ``riccati_gamma_opt`` alone with
+``slycot.sb10ad(job=1)`` on the same scaled plant (``scale_plant`` defaults, bisection from
+1e6), as in ``hinf_casadi.paper.benchmark``.
+
+Writes ``bench_norm[_quick].json`` and ``.md`` to ``--out`` (default ``./bench_out``);
+``--update-results`` also writes them to ``benchmarks/results``. Not a pytest file.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import platform
 import statistics
+import sys
 import time
+from fractions import Fraction
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -30,13 +54,34 @@ import slycot
 from scipy.linalg import block_diag
 
 import hinf_casadi as hc
+from hinf_casadi.paper.benchmark import controller_from_json
+from hinf_casadi.paper.reference import reference_plant
+from hinf_casadi.scaling import scale_plant
+from hinf_casadi.synthesis.riccati import riccati_gamma_opt
+
+RESULTS = Path(__file__).resolve().parent / "results"
+COMMITTED = RESULTS / "full_vs_reduced_paper_controller2.json"
+GOAL_NORM, GOAL_RICCATI = 1.5, 1.0
 
 
-def paper_loop():
-    act = hc.ProofMassActuator.paper()
-    plant = hc.generalized_plant(act, hc.VirtualStructure.paper(),
-                                 hc.ActuatorUncertainty.fraction(act, 0.5, 0.5))
-    scaled, scaling = hc.scaling.scale_plant(plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
+# --------------------------------------------------------------------------- systems
+
+
+def paper_loops():
+    """The paper's closed loops: committed designs of orders 1, 2, 4 and synthesize(plant)."""
+    plant = reference_plant("paper_controller2")
+    doc = json.loads(COMMITTED.read_text(encoding="utf-8"))
+    out = {}
+    for row in doc["rows"]:
+        if row["order"] in (1, 2, 4):
+            entry = row["fixed_order"]["entries"][0]
+            out[f"paper-k{row['order']}"] = plant.closed_loop(controller_from_json(entry))
+    out["paper-full"] = plant.closed_loop(hc.synthesize(plant).controller)
+    return plant, out
+
+
+def paper_sb10ad_loop(plant):
+    scaled, scaling = scale_plant(plant, time_scale=1e4, u_scale=1e-3, y_scale=1e5)
     S = scaled.system
     out = slycot.sb10ad(S.nstates, S.ninputs, S.noutputs, 1, 1, 1e5, np.asarray(S.A),
                         np.asarray(S.B), np.asarray(S.C), np.asarray(S.D), job=1)
@@ -60,67 +105,245 @@ def random_stable(rng, n, m, p):
                  rng.standard_normal((p, m)))
 
 
-def lightly_damped(rng):
-    freqs, zetas = [1.0, 3.7, 12.0, 60.0], [1e-4, 3e-3, 1e-5, 2e-2]
+def modal_system(rng, freqs, zetas, m, p, d_scale=0.0, mix=0.0):
+    """Stable modal realization, optionally mixed by a similarity (as in tests/test_norms.py)."""
     A = block_diag(*[np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
                      for w, z in zip(freqs, zetas, strict=True)])
-    B = rng.standard_normal((8, 2))
+    n = A.shape[0]
+    B = rng.standard_normal((n, m))
     B[1::2] *= np.asarray(freqs)[:, None] ** 2
-    return ct.ss(A, B, rng.standard_normal((3, 8)), 0.5 * rng.standard_normal((3, 2)))
+    C = rng.standard_normal((p, n))
+    D = d_scale * rng.standard_normal((p, m))
+    if mix:
+        T = np.eye(n) + mix * rng.standard_normal((n, n))
+        A, B, C = np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T
+    return ct.ss(A, B, C, D)
 
 
-def dense_sweep(sys, points=2000):
-    p = np.linalg.eigvals(np.asarray(sys.A, dtype=float))
-    mags = np.abs(p[np.abs(p) > 0])
-    w = np.logspace(np.log10(mags.min()) - 2, np.log10(mags.max()) + 2, points)
-    return float(np.linalg.svd(hc.lft.frf(sys, w), compute_uv=False)[:, 0].max())
+def exact_sigma(sys, w):
+    """sigma_max(G(j w)) with G(j w) solved in exact rational arithmetic (then rounded)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    fw = Fraction(float(w))
+    # real 2n system [[-A, -w I], [w I, -A]] [xr; xi] = [B; 0]
+    M = [[Fraction(0)] * (2 * n) for _ in range(2 * n)]
+    for i in range(n):
+        for j in range(n):
+            a = Fraction(float(A[i, j]))
+            M[i][j] = -a
+            M[n + i][n + j] = -a
+        M[i][n + i] = -fw
+        M[n + i][i] = fw
+    cols = []
+    for c in range(B.shape[1]):
+        rhs = [Fraction(float(B[i, c])) for i in range(n)] + [Fraction(0)] * n
+        x = _solve_exact([row[:] for row in M], rhs)
+        cols.append(np.array([float(v) for v in x[:n]]) + 1j * np.array([float(v) for v in x[n:]]))
+    G = C @ np.array(cols).T + D
+    return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
-METHODS = {
-    "ab13dd": lambda s: ct.norm(s, "inf"),
-    "hinf_norm": lambda s: hc.hinf_norm(s)[0],
-    "sweep2000": dense_sweep,
-}
+def _solve_exact(M, b):
+    N = len(b)
+    for k in range(N):
+        piv = next(i for i in range(k, N) if M[i][k] != 0)
+        M[k], M[piv], b[k], b[piv] = M[piv], M[k], b[piv], b[k]
+        inv = 1 / M[k][k]
+        for i in range(k + 1, N):
+            if M[i][k]:
+                f = M[i][k] * inv
+                Mi, Mk = M[i], M[k]
+                for j in range(k, N):
+                    Mi[j] -= f * Mk[j]
+                b[i] -= f * b[k]
+    x = [Fraction(0)] * N
+    for k in range(N - 1, -1, -1):
+        x[k] = (b[k] - sum(M[k][j] * x[j] for j in range(k + 1, N))) / M[k][k]
+    return x
 
 
-def time_calls(fun, sys, repeats):
-    fun(sys)  # warm-up
-    ts, val = [], None
+def systems(quick):
+    plant, out = paper_loops()
+    out["paper-sb10ad"] = paper_sb10ad_loop(plant)
+    if not quick:
+        rng = np.random.default_rng(20261212)
+        for n in (6, 12, 24):
+            out[f"random-n{n}"] = random_stable(rng, n, 2, 3)
+        out["light-n8"] = modal_system(rng, [1.0, 3.7, 12.0, 60.0], [1e-4, 3e-3, 1e-5, 2e-2],
+                                       m=2, p=3, d_scale=0.5)
+    out["zeta1e-8"] = modal_system(np.random.default_rng(1), [1.0, 3.7, 12.0, 60.0],
+                                   [1e-4, 1e-8, 1e-5, 2e-2], m=2, p=3, d_scale=0.5, mix=1.0)
+    return plant, out
+
+
+# --------------------------------------------------------------------------- timing
+
+
+def interleaved(funs, repeats, warmup=3):
+    """Time each of ``funs`` (name -> callable) in interleaved rounds; per-call samples [s]."""
+    for f in funs.values():
+        for _ in range(warmup):
+            f()
+    samples = {k: [] for k in funs}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        val = fun(sys)
-        ts.append(time.perf_counter() - t0)
-    q = statistics.quantiles(ts, n=4)
-    return statistics.median(ts), q[2] - q[0], val
+        for k, f in funs.items():
+            t0 = time.perf_counter()
+            f()
+            samples[k].append(time.perf_counter() - t0)
+    return samples
 
 
-def main(argv=None):
+def summary(s):
+    q = statistics.quantiles(s, n=4) if len(s) > 1 else [s[0], s[0], s[0]]
+    return {"median_ms": 1e3 * statistics.median(s), "iqr_ms": 1e3 * (q[2] - q[0]),
+            "q1_ms": 1e3 * q[0], "q3_ms": 1e3 * q[2], "min_ms": 1e3 * min(s), "n": len(s)}
+
+
+def ab13dd_direct(sys):
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    E = np.eye(n)
+    return lambda: slycot.ab13dd("C", "I", "N", "D", n, m, p, A, E, B, C, D)
+
+
+def bench_norms(syss, repeats):
+    rows = []
+    for name, G in syss.items():
+        funs = {"ab13dd": lambda s=G: ct.linfnorm(s), "ab13dd_slycot": ab13dd_direct(G),
+                "hinf_norm": lambda s=G: hc.hinf_norm(s)}
+        samples = interleaved(funs, repeats)
+        cert = hc.norms.hinf_norm_certificate(G)
+        ab_val, ab_w = ct.linfnorm(G)
+        row = {"system": name, "nstates": G.nstates, "ninputs": G.ninputs,
+               "noutputs": G.noutputs, "value": cert.value, "omega_peak": cert.omega_peak,
+               "upper": cert.upper, "certified": cert.certified,
+               "iterations": cert.iterations, "evaluations": cert.evaluations,
+               "ab13dd_value": float(ab_val), "ab13dd_omega": float(ab_w),
+               "rel_diff_ab13dd": (float(ab_val) - cert.value) / cert.value,
+               "times": {k: summary(v) for k, v in samples.items()}}
+        base = row["times"]["ab13dd"]["median_ms"]
+        for v in row["times"].values():
+            v["ratio_ab13dd"] = v["median_ms"] / base
+        if name == "zeta1e-8" or name == "paper-full":
+            ex_ours = exact_sigma(G, cert.omega_peak)
+            ex_ab = exact_sigma(G, float(ab_w))
+            row["exact_at_peak"] = ex_ours
+            row["hinf_norm_value_error"] = (cert.value - ex_ours) / ex_ours
+            row["ab13dd_value_error"] = (float(ab_val) - ex_ab) / ex_ab
+        rows.append(row)
+        t = row["times"]
+        print(f"{name:13s} n={G.nstates:2d}  ab13dd {t['ab13dd']['median_ms']:.3f} ms  "
+              f"hinf_norm {t['hinf_norm']['median_ms']:.3f} ms  "
+              f"ratio {t['hinf_norm']['ratio_ab13dd']:.2f}  "
+              f"rel diff {row['rel_diff_ab13dd']:.1e}", flush=True)
+    return rows
+
+
+def bench_riccati(plant, repeats):
+    gs, _ = scale_plant(plant)
+    s = gs.system
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (s.A, s.B, s.C, s.D))
+    blocks = gs.blocks()
+
+    def sb10ad():
+        return slycot.sb10ad(A.shape[0], B.shape[1], C.shape[0], gs.ncon, gs.nmeas, 1e6,
+                             A, B, C, D, job=1)
+
+    funs = {"sb10ad_job1": sb10ad, "synthesize": lambda: hc.synthesize(plant),
+            "riccati_gamma_opt": lambda: riccati_gamma_opt(blocks)}
+    samples = interleaved(funs, repeats, warmup=2)
+    d = hc.synthesize(plant)
+    lo, hi, it, _ = riccati_gamma_opt(blocks)
+    times = {k: summary(v) for k, v in samples.items()}
+    for v in times.values():
+        v["ratio_sb10ad"] = v["median_ms"] / times["sb10ad_job1"]["median_ms"]
+    res = {"times": times, "design_gamma": d.gamma, "design_gamma_claimed": d.gamma_claimed,
+           "bisection": [lo, hi, it], "sb10ad_gamma": float(sb10ad()[0])}
+    for k, v in times.items():
+        print(f"riccati {k:18s} {v['median_ms']:.3f} ms (IQR {v['iqr_ms']:.3f})  "
+              f"ratio SB10AD {v['ratio_sb10ad']:.2f}", flush=True)
+    return res
+
+
+# --------------------------------------------------------------------------- report
+
+
+def markdown(doc):
+    L = [f"## hinf_norm vs AB13DD, Riccati path vs SB10AD{' (quick)' if doc['quick'] else ''}",
+         "", f"{doc['created']} | {doc['machine']} | {doc['cpu_count']} CPUs | repeats "
+         f"{doc['repeats']} (Riccati {doc['riccati_repeats']}) | interleaved rounds", "",
+         f"Goal: hinf_norm <= {GOAL_NORM} x AB13DD (control.linfnorm) on the paper's loops; "
+         f"synthesize(plant) <= {GOAL_RICCATI} x SB10AD job=1.", "",
+         "| system | n | AB13DD [ms] median (IQR) | slycot ab13dd [ms] | hinf_norm [ms] median "
+         "(IQR) | x AB13DD | goal | gamma | rel. diff AB13DD | level tests | evaluations |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["norms"]:
+        t = r["times"]
+        paper = r["system"].startswith("paper")
+        ok = ("pass" if t["hinf_norm"]["ratio_ab13dd"] <= GOAL_NORM else "miss") if paper else "-"
+        L.append(f"| {r['system']} | {r['nstates']} | {t['ab13dd']['median_ms']:.3f} "
+                 f"({t['ab13dd']['iqr_ms']:.3f}) | {t['ab13dd_slycot']['median_ms']:.3f} | "
+                 f"{t['hinf_norm']['median_ms']:.3f} ({t['hinf_norm']['iqr_ms']:.3f}) | "
+                 f"{t['hinf_norm']['ratio_ab13dd']:.2f} | {ok} | {r['value']:.10g} | "
+                 f"{r['rel_diff_ab13dd']:.1e} | {r['iterations']} | {r['evaluations']} |")
+    for r in doc["norms"]:
+        if "ab13dd_value_error" in r:
+            L.append(f"\n{r['system']}: sigma_max in exact rational arithmetic at the reported "
+                     f"peaks: hinf_norm's value off by {r['hinf_norm_value_error']:.1e}, "
+                     f"AB13DD's by {r['ab13dd_value_error']:.1e} (relative).")
+    ric = doc["riccati"]
+    L += ["", "| Riccati path | median [ms] (IQR) | x SB10AD job=1 | goal |", "|---|---|---|---|"]
+    for k, v in ric["times"].items():
+        goal = ("pass" if v["ratio_sb10ad"] <= GOAL_RICCATI else "miss") if k == "synthesize" \
+            else "-"
+        L.append(f"| {k} | {v['median_ms']:.3f} ({v['iqr_ms']:.3f}) | "
+                 f"{v['ratio_sb10ad']:.2f} | {goal} |")
+    L.append(f"\nsynthesize(plant): certified gamma {ric['design_gamma']:.8g} (claimed "
+             f"{ric['design_gamma_claimed']:.8g}); bisection bracket "
+             f"[{ric['bisection'][0]:.8g}, {ric['bisection'][1]:.8g}] in {ric['bisection'][2]} "
+             f"tests (scaled plant); SB10AD job=1 gamma {ric['sb10ad_gamma']:.8g}.")
+    return "\n".join(L) + "\n"
+
+
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=30)
-    ap.add_argument("--sweep-repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=200, help="rounds per system (default 200)")
+    ap.add_argument("--riccati-repeats", type=int, default=30)
+    ap.add_argument("--quick", action="store_true", help="paper loops only, few repeats")
+    ap.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
+    ap.add_argument("--update-results", action="store_true",
+                    help="also write the files to benchmarks/results (the committed run)")
     args = ap.parse_args(argv)
-    rng = np.random.default_rng(20261212)
-    systems = {"paper-loop": paper_loop()}
-    for n in (6, 12, 24):
-        systems[f"random-n{n}"] = random_stable(rng, n, 2, 3)
-    systems["light-n8"] = lightly_damped(rng)
-
-    print(f"{'system':12s} {'n':>3s} {'method':10s} {'median ms':>10s} {'IQR ms':>8s} "
-          f"{'x ab13dd':>9s} {'value':>16s} {'rel diff':>9s}")
-    for name, sys in systems.items():
-        rows = {}
-        for meth, fun in METHODS.items():
-            reps = args.sweep_repeats if meth.startswith("sweep") else args.repeats
-            rows[meth] = time_calls(fun, sys, reps)
-        base = rows["ab13dd"][0]
-        ref = rows["hinf_norm"][2]
-        for meth, (med, iqr, val) in rows.items():
-            print(f"{name:12s} {sys.nstates:3d} {meth:10s} {med * 1e3:10.3f} {iqr * 1e3:8.3f} "
-                  f"{med / base:9.2f} {val:16.10g} {(val - ref) / ref:9.1e}")
-    cert = hc.norms.hinf_norm_certificate(systems["paper-loop"])
-    print(f"\npaper loop certificate: {cert.message}; peak at {cert.omega_peak:.6g} rad/s, "
-          f"{cert.iterations} level test(s), {cert.evaluations} evaluations")
+    if args.quick:
+        args.repeats, args.riccati_repeats = min(args.repeats, 20), min(args.riccati_repeats, 5)
+    if args.repeats < 1 or args.riccati_repeats < 1:
+        print("bench_norm: error: --repeats and --riccati-repeats must be >= 1", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    plant, syss = systems(args.quick)
+    doc = {"schema": "hinf_casadi.bench.norm/1",
+           "created": time.strftime("%Y-%m-%dT%H:%M:%S+00:00", time.gmtime()),
+           "command": ["python", "benchmarks/bench_norm.py", *(argv or sys.argv[1:])],
+           "machine": platform.platform(), "cpu_count": os.cpu_count(),
+           "python": platform.python_version(), "numpy": np.__version__,
+           "slycot": getattr(slycot, "__version__", "?"), "control": ct.__version__,
+           "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
+           "quick": args.quick, "repeats": args.repeats,
+           "riccati_repeats": args.riccati_repeats}
+    doc["norms"] = bench_norms(syss, args.repeats)
+    doc["riccati"] = bench_riccati(plant, args.riccati_repeats)
+    doc["total_wall_time_s"] = time.perf_counter() - t0
+    stem = "bench_norm_quick" if args.quick else "bench_norm"
+    targets = [Path(args.out)] + ([RESULTS] if args.update_results else [])
+    md = markdown(doc)
+    for folder in targets:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{stem}.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n",
+                                             encoding="utf-8")
+        (folder / f"{stem}.md").write_text(md, encoding="utf-8")
+    print(md)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
