@@ -217,9 +217,9 @@ def _as_statespace(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _smax(G):
-    """Largest singular value of one matrix (cheap for vectors)."""
-    if min(G.shape) == 1:
-        return float(np.sqrt(np.sum(G.real**2 + G.imag**2)))
+    """Largest singular value of one matrix (closed forms for min(p, m) <= 2)."""
+    if min(G.shape) <= 2:
+        return float(_smax_stack(G[None])[0])
     return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
@@ -426,40 +426,34 @@ class _Modal(_Dense):
         return _smax_stack(G.reshape(w.size, self.p, self.m))
 
     def _tiled(self, k):
-        """Per batch size k: B (extended precision) and |D| repeated for k points."""
+        """Per batch size k: B and D (extended precision), |D| and V^-1 B repeated k times."""
         got = self._tiles.get(k)
         if got is None:
             Al, Bl, Cl, Dl = self._long or self._prepare_long()
-            got = self._tiles[k] = (np.tile(Bl, k), np.tile(Dl, k), np.tile(self._abs[1], k))
+            got = self._tiles[k] = (np.tile(Bl, k), np.tile(Dl, k), np.tile(self._abs[1], k),
+                                    np.tile(self.VB, k))
         return got
 
     def accurate(self, w, plain, tol):
         self.count += w.size
-        Bt, Dt, absDt = self._tiled(w.size)
-        Al, _, Cl, _ = self._long
-        k, n, m, p = w.size, self.n, self.m, self.p
-        km = k * m
+        Bt, Dt, absDt, VBt = self._tiled(w.size)
+        Al, Cl = self._long[0], self._long[2]
+        k, m, p = w.size, self.m, self.p
         # points side by side: columns i m ... (i + 1) m - 1 belong to w[i]
-        R = 1.0 / (1j * w - self.lam[:, None])                          # (n, k)
-        if m > 1:
-            R = np.repeat(R, m, axis=1)                                  # (n, k m)
-        X = self.V @ (R * self.VB[:, np.arange(km) % m])
+        jw = np.repeat(1j * w, m) if m > 1 else 1j * w
+        R = 1.0 / (jw - self.lam[:, None])                               # (n, k m)
+        X = self.V @ (R * VBt)
         ax = np.abs(X)
         axm = ax.max(axis=0)
         axm[axm == 0] = 1.0
-        Z = np.empty((n, 2 * km), dtype=np.longdouble)   # [real | imaginary] parts
-        Z[:, :km], Z[:, km:] = X.real, X.imag
-        Zr, Zi = Z[:, :km], Z[:, km:]
-        wk = np.repeat(w, m).astype(np.longdouble) if m > 1 else w.astype(np.longdouble)
-        res = np.empty((n, km), dtype=complex)
+        Z = X.astype(np.clongdouble)
+        jwl = jw.astype(np.clongdouble)
         prev = math.inf
         for _ in range(8):
-            AZ = np.dot(Al, Z)
-            res.real = AZ[:, :km] + wk * Zi + Bt     # B - (j w I - A) X, real part
-            res.imag = AZ[:, km:] - wk * Zr          # ... imaginary part
+            # residual B - (j w I - A) Z in extended precision, rounded to double
+            res = (Bt + np.dot(Al, Z) - jwl * Z).astype(complex)
             d = self.V @ (R * (self.Vinv @ res))
-            Zr += d.real
-            Zi += d.imag
+            Z += d
             col = np.abs(d).max(axis=0) / axm        # relative corrections, per column
             worst = float(col.max())
             # converged (to the extended-precision floor, or so fast that the last
@@ -468,16 +462,15 @@ class _Modal(_Dense):
                 break
             prev = worst
         last = col.reshape(k, m).max(axis=1) if m > 1 else col
-        CZ = np.dot(Cl, Z)
-        G = np.empty((p, km), dtype=complex)
-        G.real, G.imag = CZ[:, :km] + Dt, CZ[:, km:]
-        sig = _smax_stack(G.reshape(p, k, m).transpose(1, 0, 2))
+        G = (np.dot(Cl, Z) + Dt).astype(complex)                       # (p, k m)
+        G3 = G.reshape(p, k, m).transpose(1, 0, 2)
+        sig = _smax_stack(G3)
         # extended-precision rounding times the cancellation factor
         # || |C| |X| + |D| ||_F / ||G||_F of C X + D (as in _Dense._refine_dense)
         num = self._abs[0] @ ax + absDt
         num = np.sqrt((num * num).reshape(p, k, m).sum(axis=(0, 2)))
-        ag = np.abs(G)
-        den = np.sqrt((ag * ag).reshape(p, k, m).sum(axis=(0, 2)))
+        ag = np.abs(G3)
+        den = np.sqrt((ag * ag).sum(axis=(1, 2)))
         if den.min() > 0:
             err = last + (16.0 * _EPS_LONG) * num / den
         else:
