@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 import scipy.linalg as sl
+from scipy.linalg import lapack
 
 from .. import _validate as v
 from ..design import Design
@@ -56,6 +57,7 @@ AXIS_TOL = 1e-7
 AXIS_DAMPING_FRACTION, AXIS_FLOOR = 0.01, 1e-12
 #: relative tolerance of the X >= 0, Y >= 0 tests (rounding leaves ~1e-9 negative)
 PSD_TOL = 1e-6
+_EPS = float(np.finfo(float).eps)
 
 @dataclass(frozen=True)
 class RiccatiTest:
@@ -105,8 +107,72 @@ def _pencil_axis_eigs(A, B, Q, R, S, tol=AXIS_TOL):
     return lam[np.abs(lam.real) <= tol * (1 + np.abs(lam))]
 
 
+def _lhp(wr, wi):
+    """dgees selection: open left half-plane."""
+    return wr < 0.0
+
+
 def _are(A, B, Q, R, S, tol=AXIS_TOL):
-    """Stabilizing solution of A'X + XA + Q - (XB + S) R^-1 (B'X + S') = 0, or a reason."""
+    """Stabilizing solution of A'X + XA + Q - (XB + S) R^-1 (B'X + S') = 0, or a reason.
+
+    R is nonsingular here (indefinite for gamma > gamma_d), so the extended pencil
+    reduces to the 2n x 2n Hamiltonian H = [[Ah, -B R^-1 B'], [-Qh, -Ah']] with
+    Ah = A - B R^-1 S', Qh = Q - S R^-1 S' (the same eigenvalues). One ordered real
+    Schur form H U = U T (LAPACK dgees, stable eigenvalues first) gives both the
+    imaginary-axis test, on T's eigenvalues with the tolerance of
+    :func:`_pencil_axis_eigs`, and X = U21 U11^-1. Falls back to the extended pencil
+    (:func:`_are_pencil`) when R is singular or U11 is ill-conditioned.
+    """
+    n, m = B.shape
+    lu, piv, RiBS, info = lapack.dgesv(R, np.hstack([B.T, S.T]))   # R^-1 [B', S']
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    Ah = A - B @ RiBS[:, n:]
+    H = np.empty((2 * n, 2 * n), order="F")
+    H[:n, :n] = Ah
+    H[:n, n:] = B @ RiBS[:, :n]
+    H[:n, n:] *= -1.0
+    H[n:, :n] = S @ RiBS[:, n:] - Q
+    H[n:, n:] = -Ah.T
+    # symplectic power-of-two balancing H <- S^-1 H S, S = diag(d, 1/d) (exact; keeps the
+    # Hamiltonian structure), from LAPACK dgebal's scaling of H; then X = D^-1 X~ D^-1
+    sc = lapack.dgebal(H, scale=1, permute=0)[3]
+    e = np.frexp(sc)[1]
+    dexp = np.round(0.5 * (e[:n] - e[n:])).astype(int)
+    if dexp.any():
+        se = np.concatenate([dexp, -dexp])
+        H = np.asfortranarray(np.ldexp(H, se[None, :] - se[:, None]))
+    T, sdim, wr, wi, U, _, info = lapack.dgees(_lhp, H, compute_v=1, sort_t=1,
+                                               overwrite_a=1)
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    on_axis = np.abs(wr) <= tol * (1.0 + np.hypot(wr, wi))
+    if on_axis.any():
+        k = int(np.flatnonzero(on_axis)[0])
+        return None, ("Hamiltonian has imaginary-axis eigenvalues near "
+                      f"{math.hypot(wr[k], wi[k]):.4g} (scaled)")
+    if sdim != n:
+        return None, f"Riccati solver failed: {sdim} stable eigenvalues of {2 * n}"
+    U11, U21 = U[:n, :n], U[n:, :n]
+    lu11, piv11, info = lapack.dgetrf(U11)
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    rc, _ = lapack.dgecon(lu11, float(np.abs(U11).sum(axis=0).max()))
+    if not rc > 1e3 * _EPS:
+        return _are_pencil(A, B, Q, R, S, tol)
+    X, info = lapack.dgetrs(lu11, piv11, U21.T, trans=1)   # U11' X' = U21'
+    X = X.T
+    if dexp.any():
+        X = np.ldexp(X, -dexp[:, None] - dexp[None, :])
+    X = 0.5 * (X + X.T)
+    F = -(RiBS[:, :n] @ X + RiBS[:, n:])                        # -R^-1 (B'X + S')
+    if np.max(np.linalg.eigvals(A + B @ F).real) >= 0:
+        return None, "Riccati solution is not stabilizing"
+    return X, ""
+
+
+def _are_pencil(A, B, Q, R, S, tol=AXIS_TOL):
+    """:func:`_are` by the extended pencil and SciPy's solver (R may be singular)."""
     ax = _pencil_axis_eigs(A, B, Q, R, S, tol)
     if ax.size:
         return None, f"Hamiltonian has imaginary-axis eigenvalues near {abs(ax[0]):.4g} (scaled)"
