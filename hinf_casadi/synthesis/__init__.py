@@ -22,7 +22,13 @@ from .. import _validate as v
 from ..design import Design
 from ..exceptions import ParameterError
 from ..plant import as_plant
-from .assumptions import AssumptionReport, check_assumptions, require_regular
+from .assumptions import (
+    AssumptionReport,
+    _check_scaled,
+    _require,
+    check_assumptions,
+    require_regular,
+)
 from .lmi import lmi_synthesis
 from .reduction import BalancedTruncation, balanced_truncation, balanced_truncation_report
 from .regularize import regularize
@@ -36,7 +42,7 @@ from .requirements import (
     RobustStability,
     StrictlyProper,
 )
-from .riccati import riccati_synthesis
+from .riccati import _riccati, riccati_synthesis
 
 __all__ = [
     "AssumptionReport",
@@ -107,7 +113,7 @@ def full_order_synthesis(plant, method: str = "auto", **options) -> Design:
                              f"allowed: {sorted(known)}")
     auto_note = None
     if method == "auto":
-        rep = check_assumptions(plant)
+        rep, gs, sc = _check_scaled(plant)
         if not rep.a1:
             require_regular(plant, "lmi")  # raises naming A1
         method = "riccati" if rep.regular else "lmi"
@@ -119,8 +125,14 @@ def full_order_synthesis(plant, method: str = "auto", **options) -> Design:
                else f"method={method!r}")
         raise ParameterError(f"option(s) {misplaced} do not apply: {why}, which takes "
                              f"{sorted(FULL_ORDER_OPTIONS[method])}")
-    fn = riccati_synthesis if method == "riccati" else lmi_synthesis
-    d = fn(plant, **options)
+    if auto_note is not None and method == "riccati" and options.get("scaling") is None:
+        # the assumptions were checked on scale_plant(plant), the plant riccati works on
+        rtol = v.in_range("rtol", options.get("rtol", 1e-4), 0.0, 0.5, lo_open=True)
+        d = _riccati(plant, _require(plant, rep, "riccati"), (gs, sc), rtol,
+                     options.get("backoff"), options.get("gamma"), time.perf_counter())
+    else:
+        fn = riccati_synthesis if method == "riccati" else lmi_synthesis
+        d = fn(plant, **options)
     if auto_note is None:
         return d
     return dataclasses.replace(d, settings={**d.settings, "auto": auto_note},

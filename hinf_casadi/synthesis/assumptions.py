@@ -204,6 +204,15 @@ def check_assumptions(plant: GeneralizedPlant) -> AssumptionReport:
     >>> rep.regular, len(rep.p21_jw_zeros)
     (False, 2)
     """
+    return _check_scaled(plant)[0]
+
+
+def _check_scaled(plant: GeneralizedPlant):
+    """:func:`check_assumptions` and the scaled plant it ran on: ``(report, scaled, scaling)``.
+
+    ``scaled, scaling`` are ``scale_plant(plant)`` (its defaults), which the full-order
+    paths reuse instead of scaling the plant again.
+    """
     if not isinstance(plant, GeneralizedPlant):
         raise TypeError(f"plant must be a GeneralizedPlant, got {type(plant).__name__}")
     gs, sc = scale_plant(plant)
@@ -225,7 +234,8 @@ def check_assumptions(plant: GeneralizedPlant) -> AssumptionReport:
         z21 = tuple(sorted((complex(z) * w0 for z in _jw_zeros_p21(A, B1, C2, D21)),
                            key=lambda z: (abs(z), z.imag)))
         gd = gamma_d(D11, D12, D21)
-    return AssumptionReport(stabilizable, detectable, bool(r12), bool(r21), z12, z21, gd)
+    return (AssumptionReport(stabilizable, detectable, bool(r12), bool(r21), z12, z21, gd),
+            gs, sc)
 
 
 def require_regular(plant: GeneralizedPlant, need: str = "riccati") -> AssumptionReport:
@@ -241,7 +251,11 @@ def require_regular(plant: GeneralizedPlant, need: str = "riccati") -> Assumptio
     -------
     AssumptionReport
     """
-    rep = check_assumptions(plant)
+    return _require(plant, check_assumptions(plant), need)
+
+
+def _require(plant, rep: AssumptionReport, need: str) -> AssumptionReport:
+    """:func:`require_regular` on an already computed report."""
     failed = rep.failed()
     if need == "lmi":
         failed = [f for f in failed if f.startswith("A1")]

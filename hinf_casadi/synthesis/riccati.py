@@ -108,7 +108,7 @@ def _pencil_axis_eigs(A, B, Q, R, S, tol=AXIS_TOL):
 
 
 def _lhp(wr, wi):
-    """dgees selection: open left half-plane."""
+    """dgees selection (unused: dgees runs unsorted, :func:`_are` reorders by dtrsen)."""
     return wr < 0.0
 
 
@@ -118,8 +118,8 @@ def _are(A, B, Q, R, S, tol=AXIS_TOL):
     R is nonsingular here (indefinite for gamma > gamma_d), so the extended pencil
     reduces to the 2n x 2n Hamiltonian H = [[Ah, -B R^-1 B'], [-Qh, -Ah']] with
     Ah = A - B R^-1 S', Qh = Q - S R^-1 S' (the same eigenvalues). One ordered real
-    Schur form H U = U T (LAPACK dgees, stable eigenvalues first) gives both the
-    imaginary-axis test, on T's eigenvalues with the tolerance of
+    Schur form H U = U T (LAPACK dgees, then dtrsen: stable eigenvalues first) gives
+    both the imaginary-axis test, on T's eigenvalues with the tolerance of
     :func:`_pencil_axis_eigs`, and X = U21 U11^-1. Falls back to the extended pencil
     (:func:`_are_pencil`) when R is singular or U11 is ill-conditioned.
     """
@@ -142,8 +142,7 @@ def _are(A, B, Q, R, S, tol=AXIS_TOL):
     if dexp.any():
         se = np.concatenate([dexp, -dexp])
         H = np.asfortranarray(np.ldexp(H, se[None, :] - se[:, None]))
-    T, sdim, wr, wi, U, _, info = lapack.dgees(_lhp, H, compute_v=1, sort_t=1,
-                                               overwrite_a=1)
+    T, _, wr, wi, U, _, info = lapack.dgees(_lhp, H, compute_v=1, sort_t=0, overwrite_a=1)
     if info != 0:
         return _are_pencil(A, B, Q, R, S, tol)
     on_axis = np.abs(wr) <= tol * (1.0 + np.hypot(wr, wi))
@@ -151,8 +150,15 @@ def _are(A, B, Q, R, S, tol=AXIS_TOL):
         k = int(np.flatnonzero(on_axis)[0])
         return None, ("Hamiltonian has imaginary-axis eigenvalues near "
                       f"{math.hypot(wr[k], wi[k]):.4g} (scaled)")
+    stable = wr < 0.0
+    sdim = int(stable.sum())
     if sdim != n:
         return None, f"Riccati solver failed: {sdim} stable eigenvalues of {2 * n}"
+    # reorder the Schur form: stable eigenvalues first (LAPACK dtrsen)
+    T, U, _, _, _, _, _, info = lapack.dtrsen(stable.astype(np.int32), T, U, job="N",
+                                              overwrite_t=1, overwrite_q=1)
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
     U11, U21 = U[:n, :n], U[n:, :n]
     lu11, piv11, info = lapack.dgetrf(U11)
     if info != 0:
@@ -313,7 +319,13 @@ def riccati_synthesis(plant: GeneralizedPlant, *, rtol: float = 1e-4, backoff=No
     plant = as_plant(plant)
     rtol = v.in_range("rtol", rtol, 0.0, 0.5, lo_open=True)
     rep = require_regular(plant, "riccati")
-    gs, sc = scaled(plant, scaling)
+    return _riccati(plant, rep, scaled(plant, scaling), rtol, backoff, gamma, t0)
+
+
+def _riccati(plant, rep, scaled_plant, rtol, backoff, gamma, t0) -> Design:
+    """:func:`riccati_synthesis` after its checks: ``rep`` the assumption report (A1-A4
+    hold), ``scaled_plant`` the pair ``(scaled, scaling)`` to work on."""
+    gs, sc = scaled_plant
     blocks = gs.blocks()
     if gamma is None:
         lo, hi, it, reason = riccati_gamma_opt(blocks, rtol)
