@@ -20,7 +20,8 @@ Systems (all seeded, built outside the timed region):
 * ``light-n8``: four modes with damping ratios 1e-5 ... 2e-2 (MIMO, D != 0);
 * ``zeta1e-8``: four modes, one with damping ratio 1e-8, mixed by a similarity (seed 1):
   AB13DD's returned value differs from the exact sigma_max at its own peak frequency by
-  ~2e-4 (recorded as ``ab13dd_value_error``), hinf_norm's is certified.
+  ~2e-4 (recorded as ``ab13dd_value_error``), hinf_norm's is certified (the system of
+  ``tests/test_norms.py::test_zeta_1e8_where_ab13dd_fails``).
 
 Timing: the methods of one system are called in interleaved rounds (one call of each per
 round, after a warm-up), so that load on a shared machine hits all of them alike; reported
@@ -115,8 +116,10 @@ def modal_system(rng, freqs, zetas, m, p, d_scale=0.0, mix=0.0):
     C = rng.standard_normal((p, n))
     D = d_scale * rng.standard_normal((p, m))
     if mix:
-        T = np.eye(n) + mix * rng.standard_normal((n, n))
-        A, B, C = np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T
+        T = np.diag(10.0 ** rng.uniform(-mix, mix, n)) @ (np.eye(n) + 0.3 * rng.standard_normal(
+            (n, n)))
+        Ti = np.linalg.inv(T)
+        A, B, C = Ti @ A @ T, Ti @ B, C @ T
     return ct.ss(A, B, C, D)
 
 

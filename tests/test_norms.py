@@ -333,6 +333,34 @@ def test_lightly_damped_mimo(seed):
     assert cert.value == pytest.approx(ct.norm(sys, "inf", tol=1e-12), rel=RTOL)
 
 
+@pytest.mark.parametrize(("seed", "mix"), [(0, 0.5), (1, 1.0)])
+def test_zeta_1e8_where_ab13dd_fails(seed, mix):
+    """A mode with damping ratio 1e-8 in a mixed (non-modal) MIMO realization with D != 0.
+
+    AB13DD (``control.linfnorm``, tol 1e-10) returns values that differ from the exact
+    sigma_max at its own peak frequency by 4e-5 (seed 0) and 2e-4 (seed 1) on this machine
+    (slycot 0.6); it is not asserted, only recorded in ``benchmarks/bench_norm.py``.
+    hinf_norm must stay certified here: its value is the exact (rational arithmetic)
+    sigma_max at its peak to 1e-7, and nothing AB13DD found lies above its upper bound.
+    """
+    rng = np.random.default_rng(seed)
+    sys = modal_system(rng, [1.0, 3.7, 12.0, 60.0], [1e-4, 1e-8, 1e-5, 2e-2], m=2, p=3,
+                       d_scale=0.5, mix=mix)
+    cert = hinf_norm_certificate(sys)
+    assert cert.certified, cert.message
+    assert cert.lower <= cert.value <= cert.upper <= (1.0 + RTOL) * cert.value
+    assert abs(cert.omega_peak - 3.7) <= 1e-3 * 1e-8 * 3.7        # inside the 1e-8 wide peak
+    assert exact_sigma(sys, cert.omega_peak) == pytest.approx(cert.value, rel=1e-7)
+    _, w_ab = ct.linfnorm(sys)
+    assert exact_sigma(sys, float(w_ab)) <= cert.upper * (1.0 + 1e-12)
+    # the peak of a 1e-8 damped mode, by the test's own golden-section search on the exact
+    # value around the resonance, stays within the certified bracket
+    peak = _golden_max(lambda w: exact_sigma(sys, w), 3.7 * (1 - 3e-8), 3.7 * (1 + 3e-8),
+                       iters=30)
+    assert peak <= cert.upper * (1.0 + 1e-12)
+    assert peak <= cert.value * (1.0 + RTOL)
+
+
 def test_stiff_six_decades():
     rng = np.random.default_rng(7)
     freqs = np.logspace(-1, 5, 6)
