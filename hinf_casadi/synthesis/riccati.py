@@ -172,9 +172,15 @@ def _are(A, B, Q, R, S, tol=AXIS_TOL):
         X = np.ldexp(X, -dexp[:, None] - dexp[None, :])
     X = 0.5 * (X + X.T)
     F = -(RiBS[:, :n] @ X + RiBS[:, n:])                        # -R^-1 (B'X + S')
-    if np.max(np.linalg.eigvals(A + B @ F).real) >= 0:
+    if _eig_re_max(A + B @ F) >= 0:
         return None, "Riccati solution is not stabilizing"
     return X, ""
+
+
+def _eig_re_max(M) -> float:
+    """max Re of the eigenvalues of a real square matrix (LAPACK dgeev, no vectors)."""
+    wr, _, _, _, info = lapack.dgeev(M, compute_vl=0, compute_vr=0, overwrite_a=1)
+    return float(wr.max()) if info == 0 else float(np.linalg.eigvals(M).real.max())
 
 
 def _are_pencil(A, B, Q, R, S, tol=AXIS_TOL):
@@ -240,10 +246,14 @@ def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None,
     if Y is None:
         return RiccatiTest(gamma, False, "Y: " + why, X=X)
     for name, M in (("X", X), ("Y", Y)):
-        ev = np.linalg.eigvalsh(M)
+        ev, _, info = lapack.dsyevd(M, compute_v=0)
+        if info != 0:
+            ev = np.linalg.eigvalsh(M)
         if ev.min() < -PSD_TOL * max(1.0, np.abs(ev).max()):
             return RiccatiTest(gamma, False, f"{name} is not positive semidefinite", X=X, Y=Y)
-    rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y)))) / gamma**2
+    wr, wi, _, _, info = lapack.dgeev(X @ Y, compute_vl=0, compute_vr=0, overwrite_a=1)
+    lam = np.hypot(wr, wi) if info == 0 else np.abs(np.linalg.eigvals(X @ Y))
+    rho = float(lam.max()) / gamma**2
     if rho >= 1.0:
         return RiccatiTest(gamma, False, f"coupling rho(XY)/gamma^2 = {rho:.6g} >= 1", rho, X, Y)
     return RiccatiTest(gamma, True, "", rho, X, Y)
