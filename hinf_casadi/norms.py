@@ -417,7 +417,6 @@ class _Modal(_Dense):
         # residues C v_i u_i' B, flattened row-major over (output, input)
         self.W = ((C @ V).T[:, :, None] * self.VB[:, None, :]).reshape(self.n, self.p * self.m)
         self.Df = D.ravel()
-        self._tiles = {}
 
     def __call__(self, w):
         self.count += w.size
@@ -425,34 +424,26 @@ class _Modal(_Dense):
         G += self.Df
         return _smax_stack(G.reshape(w.size, self.p, self.m))
 
-    def _tiled(self, k):
-        """Per batch size k: B and D (extended precision), |D| and V^-1 B repeated k times."""
-        got = self._tiles.get(k)
-        if got is None:
-            Al, Bl, Cl, Dl = self._long or self._prepare_long()
-            got = self._tiles[k] = (np.tile(Bl, k), np.tile(Dl, k), np.tile(self._abs[1], k),
-                                    np.tile(self.VB, k))
-        return got
-
     def accurate(self, w, plain, tol):
         self.count += w.size
-        Bt, Dt, absDt, VBt = self._tiled(w.size)
-        Al, Cl = self._long[0], self._long[2]
-        k, m, p = w.size, self.m, self.p
+        Al, Bl, Cl, Dl = self._long or self._prepare_long()
+        k, n, m, p = w.size, self.n, self.m, self.p
+        km = k * m
         # points side by side: columns i m ... (i + 1) m - 1 belong to w[i]
-        jw = np.repeat(1j * w, m) if m > 1 else 1j * w
-        R = 1.0 / (jw - self.lam[:, None])                               # (n, k m)
-        X = self.V @ (R * VBt)
+        jw = 1j * w
+        R = (1.0 / (jw - self.lam[:, None]))[:, :, None]                 # (n, k, 1)
+        X = self.V @ (R * self.VB[:, None, :]).reshape(n, km)
         ax = np.abs(X)
         axm = ax.max(axis=0)
         axm[axm == 0] = 1.0
         Z = X.astype(np.clongdouble)
-        jwl = jw.astype(np.clongdouble)
+        Z3 = Z.reshape(n, k, m)                                          # a view of Z
+        B3, jwl = Bl[:, None, :], jw.astype(np.clongdouble)[:, None]
         prev = math.inf
         for _ in range(8):
             # residual B - (j w I - A) Z in extended precision, rounded to double
-            res = (Bt + np.dot(Al, Z) - jwl * Z).astype(complex)
-            d = self.V @ (R * (self.Vinv @ res))
+            res = (np.dot(Al, Z).reshape(n, k, m) + B3 - jwl * Z3).astype(complex)
+            d = self.V @ (R * (self.Vinv @ res.reshape(n, km)).reshape(n, k, m)).reshape(n, km)
             Z += d
             col = np.abs(d).max(axis=0) / axm        # relative corrections, per column
             worst = float(col.max())
@@ -462,13 +453,12 @@ class _Modal(_Dense):
                 break
             prev = worst
         last = col.reshape(k, m).max(axis=1) if m > 1 else col
-        G = (np.dot(Cl, Z) + Dt).astype(complex)                       # (p, k m)
-        G3 = G.reshape(p, k, m).transpose(1, 0, 2)
+        G3 = (np.dot(Cl, Z).reshape(p, k, m) + Dl[:, None, :]).astype(complex).transpose(1, 0, 2)
         sig = _smax_stack(G3)
         # extended-precision rounding times the cancellation factor
         # || |C| |X| + |D| ||_F / ||G||_F of C X + D (as in _Dense._refine_dense)
-        num = self._abs[0] @ ax + absDt
-        num = np.sqrt((num * num).reshape(p, k, m).sum(axis=(0, 2)))
+        num = (self._abs[0] @ ax).reshape(p, k, m) + self._abs[1][:, None, :]
+        num = np.sqrt((num * num).sum(axis=(0, 2)))
         ag = np.abs(G3)
         den = np.sqrt((ag * ag).sum(axis=(1, 2)))
         if den.min() > 0:
@@ -624,15 +614,13 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
     gtol = 1e-5 * rtol  # peaks are polished until the parabola predicts less (relative)
     # ---- step 3: initial lower bound on 0, |p|, |Im p| (each with its pole's damping
     # ratio, the relative width of its peak) and inf (value sigma_max(D))
-    ph = ps[ps.imag >= 0]  # one pole of each conjugate pair
+    ph = ps[ps.imag >= 0]  # one pole of each conjugate pair (|p| > 0: the system is stable)
     mags = np.abs(ph)
-    zeta = -ph.real / np.where(mags > 0, mags, 1.0)
+    zeta = -ph.real / mags
     w = np.concatenate([[0.0], mags, ph.imag])
     order = w.argsort(kind="stable")
     grid = w[order]
-    keep = np.empty(grid.size, dtype=bool)
-    keep[0] = True
-    np.not_equal(grid[1:], grid[:-1], out=keep[1:])
+    keep = np.concatenate([[True], grid[1:] != grid[:-1]])
     grid, zeta0 = grid[keep], np.concatenate([[1.0], zeta, zeta])[order][keep]
     vals = f(grid)
     k = int(vals.argmax())
@@ -676,14 +664,13 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
     # refined together with the test's decisive points (one batch per test).
     half = 0.5 * rtol
     acc_tol = 2.5e-4 * rtol  # a refined value this accurate needs no dense refinement
-    upper, axis, tested, it = math.inf, math.nan, False, 0
+    upper, axis, tested, it, lams = math.inf, math.nan, False, 0, None
     err = e_plain = 0.0
     value, w_value = (sd, math.inf) if sd > 0 else (0.0, 0.0)  # best refined value and where
     while it < max_iter:
         it += 1
         level = max(lower * (1.0 + half), sd * (1.0 + D_LEVEL_MARGIN))
         lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
-        axis = float((np.abs(lams.real) / np.maximum(np.abs(lams), 1.0)).min())
         # candidates (sorted, repeats kept: a repeat costs one evaluation) and midpoints:
         # geometric, arithmetic next to w = 0
         cand = np.sort(np.abs(lams.imag))
@@ -726,6 +713,8 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
         hi_n = float(cand[i2]) if i2 < cand.size else math.inf
         span = math.log(hi_n / lo_n) if lo_n > 0 and math.isfinite(hi_n) else 1.0
         w_peak, lower = _polish(f, [(wj, float(vals[j]), lo_n, hi_n, 0.25 * span)], gtol)
+    if lams is not None:  # the diagnostic of the last test
+        axis = float((np.abs(lams.real) / np.maximum(np.abs(lams), 1.0)).min())
     return value, w_value, upper, tested, it, axis, err, e_plain
 
 
