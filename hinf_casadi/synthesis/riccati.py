@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import control as ct
 import numpy as np
@@ -224,25 +225,50 @@ def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None,
     RiccatiTest
     """
     A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
-    m1, p1 = B1.shape[1], C1.shape[0]
     if gamma_d is None:
         gamma_d = d11_bound(D11, D12, D21)
     if tol is None:
         tol = axis_tol(A)
+    return _gamma_test(_Prepared.of(blocks), gamma, gamma_d, tol)
+
+
+class _Prepared(NamedTuple):
+    """The gamma-independent data of both Riccati equations (:func:`riccati_gamma_test`)."""
+
+    A: np.ndarray
+    B: np.ndarray     # [B1, B2]
+    Qx: np.ndarray    # C1' C1
+    Sx: np.ndarray    # C1' D1
+    Rx0: np.ndarray   # D1' D1
+    C: np.ndarray     # [C1; C2]
+    Qy: np.ndarray    # B1 B1'
+    Sy: np.ndarray    # B1 Dd'
+    Ry0: np.ndarray   # Dd Dd'
+    m1: int
+    p1: int
+
+    @classmethod
+    def of(cls, blocks):
+        A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
+        D1, Dd = np.hstack([D11, D12]), np.vstack([D11, D21])
+        return cls(A, np.hstack([B1, B2]), C1.T @ C1, C1.T @ D1, D1.T @ D1,
+                   np.vstack([C1, C2]), B1 @ B1.T, B1 @ Dd.T, Dd @ Dd.T, B1.shape[1],
+                   C1.shape[0])
+
+
+def _gamma_test(pr: _Prepared, gamma: float, gamma_d: float, tol: float) -> RiccatiTest:
+    """:func:`riccati_gamma_test` on prepared data."""
     if gamma <= gamma_d * (1 + 1e-12):
         return RiccatiTest(gamma, False, f"gamma <= gamma_d = {gamma_d:.8g} (D11 condition)")
-    B = np.hstack([B1, B2])
-    D1 = np.hstack([D11, D12])
-    Rx = D1.T @ D1
-    Rx[:m1, :m1] -= gamma**2 * np.eye(m1)
-    X, why = _are(A, B, C1.T @ C1, Rx, C1.T @ D1, tol)
+    g2 = gamma * gamma
+    Rx = pr.Rx0.copy()
+    Rx.flat[:pr.m1 * (Rx.shape[0] + 1):Rx.shape[0] + 1] -= g2   # - gamma^2 I (m1 x m1)
+    X, why = _are(pr.A, pr.B, pr.Qx, Rx, pr.Sx, tol)
     if X is None:
         return RiccatiTest(gamma, False, "X: " + why)
-    C = np.vstack([C1, C2])
-    Dd = np.vstack([D11, D21])
-    Ry = Dd @ Dd.T
-    Ry[:p1, :p1] -= gamma**2 * np.eye(p1)
-    Y, why = _are(A.T, C.T, B1 @ B1.T, Ry, B1 @ Dd.T, tol)
+    Ry = pr.Ry0.copy()
+    Ry.flat[:pr.p1 * (Ry.shape[0] + 1):Ry.shape[0] + 1] -= g2   # - gamma^2 I (p1 x p1)
+    Y, why = _are(pr.A.T, pr.C.T, pr.Qy, Ry, pr.Sy, tol)
     if Y is None:
         return RiccatiTest(gamma, False, "Y: " + why, X=X)
     for name, M in (("X", X), ("Y", Y)):
@@ -253,7 +279,7 @@ def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None,
             return RiccatiTest(gamma, False, f"{name} is not positive semidefinite", X=X, Y=Y)
     wr, wi, _, _, info = lapack.dgeev(X @ Y, compute_vl=0, compute_vr=0, overwrite_a=1)
     lam = np.hypot(wr, wi) if info == 0 else np.abs(np.linalg.eigvals(X @ Y))
-    rho = float(lam.max()) / gamma**2
+    rho = float(lam.max()) / g2
     if rho >= 1.0:
         return RiccatiTest(gamma, False, f"coupling rho(XY)/gamma^2 = {rho:.6g} >= 1", rho, X, Y)
     return RiccatiTest(gamma, True, "", rho, X, Y)
@@ -270,11 +296,12 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
     A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
     gd = d11_bound(D11, D12, D21)
     tol = axis_tol(A)
+    pr = _Prepared.of(blocks)
     lo = gd
     reason = "gamma_d (D11 condition)"
     hi = max(2.0 * gd, 1.0)
     it = 0
-    while not riccati_gamma_test(blocks, hi, gd, tol).feasible:
+    while not _gamma_test(pr, hi, gd, tol).feasible:
         lo, hi = hi, 2.0 * hi
         it += 1
         if it > 60:
@@ -282,7 +309,7 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
                                  f"{hi:.3g}", status="no feasible gamma")
     while hi - lo > rtol * hi and it < max_iter:
         mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
-        t = riccati_gamma_test(blocks, mid, gd, tol)
+        t = _gamma_test(pr, mid, gd, tol)
         it += 1
         if t.feasible:
             hi = mid
