@@ -89,6 +89,51 @@ def test_riccati_test_brackets(paper):
     assert "gamma_d" in riccati_gamma_test(b, 12000.0).reason
 
 
+@pytest.mark.parametrize("gamma", [13925.7, 13930.0, 2e4, 1e5])
+def test_hamiltonian_schur_riccati_solves_the_equation(paper, gamma):
+    """The Schur-form solver (one dgees of the symplectically balanced Hamiltonian) against
+    the Riccati equation itself and SciPy's extended-pencil solver (the fallback)."""
+    from hinf_casadi.synthesis import riccati as R
+
+    _, g2 = paper
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = scale_plant(g2)[0].blocks()
+    B, D1 = np.hstack([B1, B2]), np.hstack([D11, D12])
+    Q, S = C1.T @ C1, C1.T @ D1
+    Rx = D1.T @ D1
+    Rx[:B1.shape[1], :B1.shape[1]] -= gamma**2 * np.eye(B1.shape[1])
+    tol = R.axis_tol(A)
+    X, why = R._are(A, B, Q, Rx, S, tol)
+    Xp, why_p = R._are_pencil(A, B, Q, Rx, S, tol)
+    assert why == why_p == ""
+    np.testing.assert_array_equal(X, X.T)
+    XB = X @ B + S
+    quad = XB @ np.linalg.solve(Rx, XB.T)
+    res = A.T @ X + X @ A + Q - quad
+    scale = np.abs(A.T @ X).max() + np.abs(Q).max() + np.abs(quad).max()
+    assert np.abs(res).max() <= 1e-11 * scale                 # SciPy's: ~1e-10
+    F = -np.linalg.solve(Rx, XB.T)
+    assert np.linalg.eigvals(A + B @ F).real.max() < 0
+    assert np.abs(X - Xp).max() <= 1e-5 * np.abs(X).max()
+
+
+def test_hamiltonian_schur_riccati_axis_decision_matches_the_pencil(paper):
+    """Below gamma_opt both solvers report imaginary-axis eigenvalues (the same ones)."""
+    from hinf_casadi.synthesis import riccati as R
+
+    _, g2 = paper
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = scale_plant(g2)[0].blocks()
+    B, D1 = np.hstack([B1, B2]), np.hstack([D11, D12])
+    for gamma in (13000.0, 13900.0, 13924.4):
+        Rx = D1.T @ D1
+        Rx[:B1.shape[1], :B1.shape[1]] -= gamma**2 * np.eye(B1.shape[1])
+        args = (A, B, C1.T @ C1, Rx, C1.T @ D1, R.axis_tol(A))
+        X, why = R._are(*args)
+        Xp, why_p = R._are_pencil(*args)
+        assert X is None and Xp is None
+        assert why.startswith("Hamiltonian has imaginary-axis eigenvalues")
+        assert why_p.startswith("Hamiltonian has imaginary-axis eigenvalues")
+
+
 def test_riccati_bracket_on_modes_damped_at_the_axis_tolerance():
     """COMPleib EB4: ten modes of damping ratio 1e-7 (the old fixed AXIS_TOL).
 
