@@ -23,9 +23,14 @@ systems:
    matrices; the norm is unchanged and peak frequencies are multiplied back
    by w0.
 3. **Lower bound.** sigma_max(G(j w)) at w = 0, w = inf (sigma_max(D)), |p|
-   and |Im p| of every pole, polished by a bounded Brent search in
-   log-frequency. Evaluations are one dense complex solve per frequency on the
-   balanced realization.
+   and |Im p| of every pole, polished by a safeguarded parabolic (Newton-like)
+   search in log-frequency (:func:`_polish`). Evaluations use the modal form
+   G(j w) = sum_i R_i / (j w - lam_i) + D of the balanced realization (one
+   eigen-decomposition for all frequencies) when its eigenvector matrix has a
+   1-norm condition number <= ``MODAL_KAPPA_MAX`` = 1e8, else one dense
+   complex solve per frequency; if the modal values that decided the search
+   differ from their refined values (step 6) by more than
+   ``MODAL_ERROR_MAX`` = 1e-7, the whole search is repeated with dense solves.
 4. **Level test** (Boyd-Balakrishnan 1990; Bruinsma-Steinbuch 1990). For a
    level g > sigma_max(D), sigma_max(G(j w)) = g exactly when j w is an
    eigenvalue of the Hamiltonian
@@ -42,7 +47,7 @@ systems:
    (geometric) midpoint of consecutive candidates (arithmetic next to w = 0).
    Every true crossing being a candidate, each interval where sigma_max > g
    contains a midpoint, so "all evaluations < g" certifies ||G||_inf < g.
-   Otherwise the best point, polished by Brent between its neighbouring
+   Otherwise the best point, polished (step 3) between its neighbouring
    candidates, is the new lower bound and the test is repeated (quadratic
    convergence; usually one or two tests).
 6. **Accuracy of the evaluations.** The decisive values (the three largest
@@ -218,8 +223,13 @@ def _as_statespace(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 def _smax(G):
     """Largest singular value of one matrix (closed forms for min(p, m) <= 2)."""
-    if min(G.shape) <= 2:
-        return float(_smax_stack(G[None])[0])
+    p, m = G.shape
+    if p == 1 or m == 1:
+        return math.sqrt(float((G.real * G.real + G.imag * G.imag).sum()))
+    if min(p, m) == 2:  # the larger eigenvalue of the 2 x 2 Gram matrix (see _smax_stack)
+        M = G.conj().T @ G if m == 2 else G @ G.conj().T
+        a, d, b = float(M[0, 0].real), float(M[1, 1].real), abs(complex(M[0, 1]))
+        return math.sqrt(0.5 * (a + d + math.hypot(a - d, 2.0 * b)))
     return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
@@ -481,12 +491,12 @@ def _evaluator(As, Bs, Cs, D, sd, ps, V, ex):
     if V is not None:
         Vs = V * np.ldexp(1.0, -ex)[:, None]     # eigenvectors of the balanced A (exact)
         a = np.abs(Vs)
-        Vs /= np.sqrt((a * a).sum(axis=0))       # unit columns (near-optimal for cond)
+        cn = np.sqrt((a * a).sum(axis=0))
+        Vs /= cn                                 # unit columns (near-optimal for cond)
         _, _, Vinv, info = lapack.zgesv(Vs, np.eye(Vs.shape[0]))
         if info == 0:
             # 1-norm condition number (the columns of Vs have unit 2-norm)
-            kappa = float((a.sum(axis=0) / np.sqrt((a * a).sum(axis=0))).max()
-                          * np.abs(Vinv).sum(axis=0).max())
+            kappa = float((a.sum(axis=0) / cn).max() * np.abs(Vinv).sum(axis=0).max())
             if kappa <= MODAL_KAPPA_MAX:  # False for nan
                 return _Modal(As, Bs, Cs, D, sd, ps, Vs, Vinv)
     return _Dense(As, Bs, Cs, D, sd)
