@@ -129,7 +129,8 @@ def full_order_synthesis(plant, method: str = "auto", **options) -> Design:
         # the assumptions were checked on scale_plant(plant), the plant riccati works on
         rtol = v.in_range("rtol", options.get("rtol", 1e-4), 0.0, 0.5, lo_open=True)
         d = _riccati(plant, _require(plant, rep, "riccati"), (gs, sc), rtol,
-                     options.get("backoff"), options.get("gamma"), time.perf_counter())
+                     options.get("backoff"), options.get("gamma"), time.perf_counter(),
+                     report_is_of_scaled=True)
     else:
         fn = riccati_synthesis if method == "riccati" else lmi_synthesis
         d = fn(plant, **options)

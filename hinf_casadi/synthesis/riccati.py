@@ -293,8 +293,13 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
     (gamma_lo, gamma_hi, iterations, reason_lo) : (float, float, int, str)
         gamma_lo is infeasible (reason ``reason_lo``), gamma_hi feasible.
     """
+    return _gamma_opt(blocks, rtol, max_iter)
+
+
+def _gamma_opt(blocks, rtol, max_iter, gamma_d=None):
+    """:func:`riccati_gamma_opt`, with the D11 bound ``gamma_d`` of ``blocks`` if known."""
     A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
-    gd = d11_bound(D11, D12, D21)
+    gd = d11_bound(D11, D12, D21) if gamma_d is None else gamma_d
     tol = axis_tol(A)
     pr = _Prepared.of(blocks)
     lo = gd
@@ -359,13 +364,17 @@ def riccati_synthesis(plant: GeneralizedPlant, *, rtol: float = 1e-4, backoff=No
     return _riccati(plant, rep, scaled(plant, scaling), rtol, backoff, gamma, t0)
 
 
-def _riccati(plant, rep, scaled_plant, rtol, backoff, gamma, t0) -> Design:
+def _riccati(plant, rep, scaled_plant, rtol, backoff, gamma, t0, *,
+             report_is_of_scaled=False) -> Design:
     """:func:`riccati_synthesis` after its checks: ``rep`` the assumption report (A1-A4
-    hold), ``scaled_plant`` the pair ``(scaled, scaling)`` to work on."""
+    hold), ``scaled_plant`` the pair ``(scaled, scaling)`` to work on;
+    ``report_is_of_scaled``: ``rep`` was computed on that scaled plant (its ``gamma_d``
+    is the D11 bound of the bisection)."""
     gs, sc = scaled_plant
     blocks = gs.blocks()
     if gamma is None:
-        lo, hi, it, reason = riccati_gamma_opt(blocks, rtol)
+        lo, hi, it, reason = _gamma_opt(blocks, rtol, 200,
+                                        rep.gamma_d if report_is_of_scaled else None)
         levels = [hi * (1 + d) for d in backoffs(backoff)]
     else:
         g = v.positive("gamma", gamma)
