@@ -122,10 +122,11 @@ def _are(A, B, Q, R, S, tol=AXIS_TOL):
     Schur form H U = U T (LAPACK dgees, then dtrsen: stable eigenvalues first) gives
     both the imaginary-axis test, on T's eigenvalues with the tolerance of
     :func:`_pencil_axis_eigs`, and X = U21 U11^-1. Falls back to the extended pencil
-    (:func:`_are_pencil`) when R is singular or U11 is ill-conditioned.
+    (:func:`_are_pencil`) when R is singular, the stable eigenvalues are not half of
+    them, or U11 is ill-conditioned.
     """
-    n, m = B.shape
-    lu, piv, RiBS, info = lapack.dgesv(R, np.hstack([B.T, S.T]))   # R^-1 [B', S']
+    n = B.shape[0]
+    _, _, RiBS, info = lapack.dgesv(R, np.hstack([B.T, S.T]))      # R^-1 [B', S']
     if info != 0:
         return _are_pencil(A, B, Q, R, S, tol)
     Ah = A - B @ RiBS[:, n:]
@@ -152,9 +153,8 @@ def _are(A, B, Q, R, S, tol=AXIS_TOL):
         return None, ("Hamiltonian has imaginary-axis eigenvalues near "
                       f"{math.hypot(wr[k], wi[k]):.4g} (scaled)")
     stable = wr < 0.0
-    sdim = int(stable.sum())
-    if sdim != n:
-        return None, f"Riccati solver failed: {sdim} stable eigenvalues of {2 * n}"
+    if int(stable.sum()) != n:  # no dichotomy off the axis (rounding): the robust solver
+        return _are_pencil(A, B, Q, R, S, tol)
     # reorder the Schur form: stable eigenvalues first (LAPACK dtrsen)
     T, U, _, _, _, _, _, info = lapack.dtrsen(stable.astype(np.int32), T, U, job="N",
                                               overwrite_t=1, overwrite_q=1)
