@@ -5,7 +5,9 @@
 2. Work on the scaled plant of :func:`~hinf_casadi.scale_plant` (the paper's
    plants have poles from 21 Hz to 42 kHz and a feed-through of 1e5).
 3. Bisect the Riccati existence test (general D11, Green & Limebeer 1995,
-   Thm 8.3.2) for the optimal level: the bracket [gamma_lo, gamma_hi] is what
+   Thm 8.3.2; each Riccati equation solved by one ordered real Schur form of its
+   symplectically balanced Hamiltonian, SciPy's extended-pencil solver as the
+   fallback) for the optimal level: the bracket [gamma_lo, gamma_hi] is what
    is proven (gamma_lo infeasible, gamma_hi feasible, up to the test's
    tolerances :data:`AXIS_TOL`, lowered below the plant's own damping by
    :func:`axis_tol`, and :data:`PSD_TOL`).
