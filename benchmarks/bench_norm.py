@@ -274,7 +274,8 @@ def bench_riccati(plant, repeats):
 def markdown(doc):
     L = [f"## hinf_norm vs AB13DD, Riccati path vs SB10AD{' (quick)' if doc['quick'] else ''}",
          "", f"{doc['created']} | {doc['machine']} | {doc['cpu_count']} CPUs | repeats "
-         f"{doc['repeats']} (Riccati {doc['riccati_repeats']}) | interleaved rounds", "",
+         f"{doc['repeats']} (Riccati {doc['riccati_repeats']}) | interleaved rounds | load average "
+         f"{doc['load_average_1_5_15'][0]:.1f} at the start", "",
          f"Goal: hinf_norm <= {GOAL_NORM} x AB13DD (control.linfnorm) on the paper's loops; "
          f"synthesize(plant) <= {GOAL_RICCATI} x SB10AD job=1.", "",
          "| system | n | AB13DD [ms] median (IQR) | slycot ab13dd [ms] | hinf_norm [ms] median "
@@ -331,6 +332,7 @@ def main(argv=None) -> int:
            "python": platform.python_version(), "numpy": np.__version__,
            "slycot": getattr(slycot, "__version__", "?"), "control": ct.__version__,
            "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
+           "load_average_1_5_15": list(os.getloadavg()),
            "quick": args.quick, "repeats": args.repeats,
            "riccati_repeats": args.riccati_repeats}
     doc["norms"] = bench_norms(syss, args.repeats)
