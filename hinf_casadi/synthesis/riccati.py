@@ -5,7 +5,9 @@
 2. Work on the scaled plant of :func:`~hinf_casadi.scale_plant` (the paper's
    plants have poles from 21 Hz to 42 kHz and a feed-through of 1e5).
 3. Bisect the Riccati existence test (general D11, Green & Limebeer 1995,
-   Thm 8.3.2) for the optimal level: the bracket [gamma_lo, gamma_hi] is what
+   Thm 8.3.2; each Riccati equation solved by one ordered real Schur form of its
+   symplectically balanced Hamiltonian, SciPy's extended-pencil solver as the
+   fallback) for the optimal level: the bracket [gamma_lo, gamma_hi] is what
    is proven (gamma_lo infeasible, gamma_hi feasible, up to the test's
    tolerances :data:`AXIS_TOL`, lowered below the plant's own damping by
    :func:`axis_tol`, and :data:`PSD_TOL`).
@@ -29,10 +31,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import control as ct
 import numpy as np
 import scipy.linalg as sl
+from scipy.linalg import lapack
 
 from .. import _validate as v
 from ..design import Design
@@ -56,6 +60,7 @@ AXIS_TOL = 1e-7
 AXIS_DAMPING_FRACTION, AXIS_FLOOR = 0.01, 1e-12
 #: relative tolerance of the X >= 0, Y >= 0 tests (rounding leaves ~1e-9 negative)
 PSD_TOL = 1e-6
+_EPS = float(np.finfo(float).eps)
 
 @dataclass(frozen=True)
 class RiccatiTest:
@@ -105,8 +110,84 @@ def _pencil_axis_eigs(A, B, Q, R, S, tol=AXIS_TOL):
     return lam[np.abs(lam.real) <= tol * (1 + np.abs(lam))]
 
 
+def _lhp(wr, wi):
+    """dgees selection (unused: dgees runs unsorted, :func:`_are` reorders by dtrsen)."""
+    return wr < 0.0
+
+
 def _are(A, B, Q, R, S, tol=AXIS_TOL):
-    """Stabilizing solution of A'X + XA + Q - (XB + S) R^-1 (B'X + S') = 0, or a reason."""
+    """Stabilizing solution of A'X + XA + Q - (XB + S) R^-1 (B'X + S') = 0, or a reason.
+
+    R is nonsingular here (indefinite for gamma > gamma_d), so the extended pencil
+    reduces to the 2n x 2n Hamiltonian H = [[Ah, -B R^-1 B'], [-Qh, -Ah']] with
+    Ah = A - B R^-1 S', Qh = Q - S R^-1 S' (the same eigenvalues). One ordered real
+    Schur form H U = U T (LAPACK dgees, then dtrsen: stable eigenvalues first) gives
+    both the imaginary-axis test, on T's eigenvalues with the tolerance of
+    :func:`_pencil_axis_eigs`, and X = U21 U11^-1. Falls back to the extended pencil
+    (:func:`_are_pencil`) when R is singular, the stable eigenvalues are not half of
+    them, or U11 is ill-conditioned.
+    """
+    n = B.shape[0]
+    _, _, RiBS, info = lapack.dgesv(R, np.hstack([B.T, S.T]))      # R^-1 [B', S']
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    Ah = A - B @ RiBS[:, n:]
+    H = np.empty((2 * n, 2 * n), order="F")
+    H[:n, :n] = Ah
+    H[:n, n:] = B @ RiBS[:, :n]
+    H[:n, n:] *= -1.0
+    H[n:, :n] = S @ RiBS[:, n:] - Q
+    H[n:, n:] = -Ah.T
+    # symplectic power-of-two balancing H <- S^-1 H S, S = diag(d, 1/d) (exact; keeps the
+    # Hamiltonian structure), from LAPACK dgebal's scaling of H; then X = D^-1 X~ D^-1
+    sc = lapack.dgebal(H, scale=1, permute=0)[3]
+    e = np.frexp(sc)[1]
+    dexp = np.round(0.5 * (e[:n] - e[n:])).astype(int)
+    if dexp.any():
+        se = np.concatenate([dexp, -dexp])
+        H = np.asfortranarray(np.ldexp(H, se[None, :] - se[:, None]))
+    T, _, wr, wi, U, _, info = lapack.dgees(_lhp, H, compute_v=1, sort_t=0, overwrite_a=1)
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    on_axis = np.abs(wr) <= tol * (1.0 + np.hypot(wr, wi))
+    if on_axis.any():
+        k = int(np.flatnonzero(on_axis)[0])
+        return None, ("Hamiltonian has imaginary-axis eigenvalues near "
+                      f"{math.hypot(wr[k], wi[k]):.4g} (scaled)")
+    stable = wr < 0.0
+    if int(stable.sum()) != n:  # no dichotomy off the axis (rounding): the robust solver
+        return _are_pencil(A, B, Q, R, S, tol)
+    # reorder the Schur form: stable eigenvalues first (LAPACK dtrsen)
+    T, U, _, _, _, _, _, info = lapack.dtrsen(stable.astype(np.int32), T, U, job="N",
+                                              overwrite_t=1, overwrite_q=1)
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    U11, U21 = U[:n, :n], U[n:, :n]
+    lu11, piv11, info = lapack.dgetrf(U11)
+    if info != 0:
+        return _are_pencil(A, B, Q, R, S, tol)
+    rc, _ = lapack.dgecon(lu11, float(np.abs(U11).sum(axis=0).max()))
+    if not rc > 1e3 * _EPS:
+        return _are_pencil(A, B, Q, R, S, tol)
+    X, info = lapack.dgetrs(lu11, piv11, U21.T, trans=1)   # U11' X' = U21'
+    X = X.T
+    if dexp.any():
+        X = np.ldexp(X, -dexp[:, None] - dexp[None, :])
+    X = 0.5 * (X + X.T)
+    F = -(RiBS[:, :n] @ X + RiBS[:, n:])                        # -R^-1 (B'X + S')
+    if _eig_re_max(A + B @ F) >= 0:
+        return None, "Riccati solution is not stabilizing"
+    return X, ""
+
+
+def _eig_re_max(M) -> float:
+    """max Re of the eigenvalues of a real square matrix (LAPACK dgeev, no vectors)."""
+    wr, _, _, _, info = lapack.dgeev(M, compute_vl=0, compute_vr=0, overwrite_a=1)
+    return float(wr.max()) if info == 0 else float(np.linalg.eigvals(M).real.max())
+
+
+def _are_pencil(A, B, Q, R, S, tol=AXIS_TOL):
+    """:func:`_are` by the extended pencil and SciPy's solver (R may be singular)."""
     ax = _pencil_axis_eigs(A, B, Q, R, S, tol)
     if ax.size:
         return None, f"Hamiltonian has imaginary-axis eigenvalues near {abs(ax[0]):.4g} (scaled)"
@@ -146,32 +227,61 @@ def riccati_gamma_test(blocks, gamma: float, gamma_d: float | None = None,
     RiccatiTest
     """
     A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
-    m1, p1 = B1.shape[1], C1.shape[0]
     if gamma_d is None:
         gamma_d = d11_bound(D11, D12, D21)
     if tol is None:
         tol = axis_tol(A)
+    return _gamma_test(_Prepared.of(blocks), gamma, gamma_d, tol)
+
+
+class _Prepared(NamedTuple):
+    """The gamma-independent data of both Riccati equations (:func:`riccati_gamma_test`)."""
+
+    A: np.ndarray
+    B: np.ndarray     # [B1, B2]
+    Qx: np.ndarray    # C1' C1
+    Sx: np.ndarray    # C1' D1
+    Rx0: np.ndarray   # D1' D1
+    C: np.ndarray     # [C1; C2]
+    Qy: np.ndarray    # B1 B1'
+    Sy: np.ndarray    # B1 Dd'
+    Ry0: np.ndarray   # Dd Dd'
+    m1: int
+    p1: int
+
+    @classmethod
+    def of(cls, blocks):
+        A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
+        D1, Dd = np.hstack([D11, D12]), np.vstack([D11, D21])
+        return cls(A, np.hstack([B1, B2]), C1.T @ C1, C1.T @ D1, D1.T @ D1,
+                   np.vstack([C1, C2]), B1 @ B1.T, B1 @ Dd.T, Dd @ Dd.T, B1.shape[1],
+                   C1.shape[0])
+
+
+def _gamma_test(pr: _Prepared, gamma: float, gamma_d: float, tol: float) -> RiccatiTest:
+    """:func:`riccati_gamma_test` on prepared data."""
     if gamma <= gamma_d * (1 + 1e-12):
         return RiccatiTest(gamma, False, f"gamma <= gamma_d = {gamma_d:.8g} (D11 condition)")
-    B = np.hstack([B1, B2])
-    D1 = np.hstack([D11, D12])
-    Rx = D1.T @ D1
-    Rx[:m1, :m1] -= gamma**2 * np.eye(m1)
-    X, why = _are(A, B, C1.T @ C1, Rx, C1.T @ D1, tol)
+    g2 = gamma * gamma
+    Rx = pr.Rx0.copy()
+    Rx.flat[:pr.m1 * (Rx.shape[0] + 1):Rx.shape[0] + 1] -= g2   # - gamma^2 I (m1 x m1)
+    X, why = _are(pr.A, pr.B, pr.Qx, Rx, pr.Sx, tol)
     if X is None:
         return RiccatiTest(gamma, False, "X: " + why)
-    C = np.vstack([C1, C2])
-    Dd = np.vstack([D11, D21])
-    Ry = Dd @ Dd.T
-    Ry[:p1, :p1] -= gamma**2 * np.eye(p1)
-    Y, why = _are(A.T, C.T, B1 @ B1.T, Ry, B1 @ Dd.T, tol)
+    Ry = pr.Ry0.copy()
+    Ry.flat[:pr.p1 * (Ry.shape[0] + 1):Ry.shape[0] + 1] -= g2   # - gamma^2 I (p1 x p1)
+    Y, why = _are(pr.A.T, pr.C.T, pr.Qy, Ry, pr.Sy, tol)
     if Y is None:
         return RiccatiTest(gamma, False, "Y: " + why, X=X)
     for name, M in (("X", X), ("Y", Y)):
-        ev = np.linalg.eigvalsh(M)
+        ev, _, info = lapack.dsyevd(M, compute_v=0)
+        if info != 0:
+            ev = np.linalg.eigvalsh(M)
         if ev.min() < -PSD_TOL * max(1.0, np.abs(ev).max()):
             return RiccatiTest(gamma, False, f"{name} is not positive semidefinite", X=X, Y=Y)
-    rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y)))) / gamma**2
+    wr, wi, _, _, info = lapack.dgeev(X @ Y, compute_vl=0, compute_vr=0, overwrite_a=1)
+    lam = np.hypot(wr, wi) if info == 0 else np.abs(np.linalg.eigvals(X @ Y))
+    rho = float(lam.max()) / g2
     if rho >= 1.0:
         return RiccatiTest(gamma, False, f"coupling rho(XY)/gamma^2 = {rho:.6g} >= 1", rho, X, Y)
     return RiccatiTest(gamma, True, "", rho, X, Y)
@@ -185,14 +295,20 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
     (gamma_lo, gamma_hi, iterations, reason_lo) : (float, float, int, str)
         gamma_lo is infeasible (reason ``reason_lo``), gamma_hi feasible.
     """
+    return _gamma_opt(blocks, rtol, max_iter)
+
+
+def _gamma_opt(blocks, rtol, max_iter, gamma_d=None):
+    """:func:`riccati_gamma_opt`, with the D11 bound ``gamma_d`` of ``blocks`` if known."""
     A, B1, B2, C1, C2, D11, D12, D21, D22 = blocks
-    gd = d11_bound(D11, D12, D21)
+    gd = d11_bound(D11, D12, D21) if gamma_d is None else gamma_d
     tol = axis_tol(A)
+    pr = _Prepared.of(blocks)
     lo = gd
     reason = "gamma_d (D11 condition)"
     hi = max(2.0 * gd, 1.0)
     it = 0
-    while not riccati_gamma_test(blocks, hi, gd, tol).feasible:
+    while not _gamma_test(pr, hi, gd, tol).feasible:
         lo, hi = hi, 2.0 * hi
         it += 1
         if it > 60:
@@ -200,7 +316,7 @@ def riccati_gamma_opt(blocks, rtol: float = 1e-4, max_iter: int = 200):
                                  f"{hi:.3g}", status="no feasible gamma")
     while hi - lo > rtol * hi and it < max_iter:
         mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
-        t = riccati_gamma_test(blocks, mid, gd, tol)
+        t = _gamma_test(pr, mid, gd, tol)
         it += 1
         if t.feasible:
             hi = mid
@@ -247,10 +363,20 @@ def riccati_synthesis(plant: GeneralizedPlant, *, rtol: float = 1e-4, backoff=No
     plant = as_plant(plant)
     rtol = v.in_range("rtol", rtol, 0.0, 0.5, lo_open=True)
     rep = require_regular(plant, "riccati")
-    gs, sc = scaled(plant, scaling)
+    return _riccati(plant, rep, scaled(plant, scaling), rtol, backoff, gamma, t0)
+
+
+def _riccati(plant, rep, scaled_plant, rtol, backoff, gamma, t0, *,
+             report_is_of_scaled=False) -> Design:
+    """:func:`riccati_synthesis` after its checks: ``rep`` the assumption report (A1-A4
+    hold), ``scaled_plant`` the pair ``(scaled, scaling)`` to work on;
+    ``report_is_of_scaled``: ``rep`` was computed on that scaled plant (its ``gamma_d``
+    is the D11 bound of the bisection)."""
+    gs, sc = scaled_plant
     blocks = gs.blocks()
     if gamma is None:
-        lo, hi, it, reason = riccati_gamma_opt(blocks, rtol)
+        lo, hi, it, reason = _gamma_opt(blocks, rtol, 200,
+                                        rep.gamma_d if report_is_of_scaled else None)
         levels = [hi * (1 + d) for d in backoffs(backoff)]
     else:
         g = v.positive("gamma", gamma)
