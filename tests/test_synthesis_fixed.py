@@ -122,11 +122,13 @@ def test_full_order_bound_stops_the_search(plant2):
 
 #: (certified gamma, gamma_claimed, IPOPT iterations) of the Controller 2 plant, seed 0,
 #: default options, recorded before the refactoring of the fixed-order internals: a
-#: change of these numbers is a change of the algorithm (or of the platform's LAPACK)
+#: change of these numbers is a change of the algorithm (or of the platform's LAPACK).
+#: Order 4's iterations: 23 with the spectral-abscissa callback, 12 with the compiled
+#: engine's stability guard (2026-12-19; gamma and gamma_claimed equal to 1e-11)
 PINNED_CONTROLLER2 = {
     1: (13925.033053864494, 13925.030439648572, 15),
     2: (13925.033070139294, 13925.03042644457, 20),
-    4: (13925.113114234726, 13924.48019573407, 23),
+    4: (13925.113114234726, 13924.48019573407, 12),
 }
 
 

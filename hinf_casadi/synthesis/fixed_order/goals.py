@@ -20,6 +20,10 @@ function of theta:
 * **added damping** (d, N s/m): Re Z_a(j w_i; dk_i, dc_i) >= d at sample pairs of a
   frequency and a box point (refined where the exact worst case lies), normalized
   by ``dref``;
+* **no negative feed-through** (with passivity): D_K >= 0 in original units,
+  as the row g D_K / m0 >= 0 (a linear row). A negative D_K is a negative mass
+  the actuator would have to synthesize at s -> infinity: an active element
+  whatever the sampled rows say, and unsafe once the loop is implemented;
 * **controller stability**: every section's denominator has positive
   coefficients (a biquad s^2 + a1 s + a0 with a0, a1 > 0; a first-order s + a0 with
   a0 > 0) -- linear, and necessary for passivity;
@@ -48,7 +52,8 @@ import casadi as ca
 from .params import _unpack, freq_response, realization
 
 __all__ = ["GoalSpec", "ACT_FIELDS", "CORNERS", "EPS_K", "RS_SLOT", "WELL_POSED", "passivity_rows",
-           "limit_rows", "damping_row", "robust_rows", "controller_stability_rows"]
+           "limit_rows", "damping_row", "robust_rows", "controller_stability_rows",
+           "feedthrough_row"]
 
 #: the actuator data of the NLP's "act" parameter block, in this order
 ACT_FIELDS = ("m0", "k0", "c0", "ke_pas", "ce_pas", "ke_dmp", "ce_dmp", "gain", "w0", "dref")
@@ -148,6 +153,12 @@ def limit_rows(st, theta, wl, bl, beta, act):
         out.append((m0 * cb + (m0 - g * d) * c) / (m0 * c0))
     out.append(g * d / m0)    # D_K / m0 >= 0: passive as s -> infinity
     return out
+
+
+def feedthrough_row(st, theta, wl, bl, act):
+    """g D_K / m0 (original-units feed-through over the actuator mass): >= 0 with passivity."""
+    dk = realization(st, theta, wl, bl, zeros=ca.SX.zeros)[3]
+    return act["gain"] * dk[0, 0] / act["m0"]
 
 
 def damping_row(st, theta, wl, bl, w_scaled, dk, dc, d, act):

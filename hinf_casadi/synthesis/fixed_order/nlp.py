@@ -1,53 +1,80 @@
-"""The fixed-order H-infinity NLP in CasADi (exact derivatives) solved by IPOPT.
+"""The fixed-order H-infinity NLP: CasADi expressions only, compiled, solved by IPOPT.
 
-Decision variables: the scaled controller coordinates theta_h
-(:mod:`.params`; theta = scale * theta_h) and the level
-t = gamma^2 / gamma_ref^2. Problem::
+Decision variables: the scaled controller coordinates theta_h (:mod:`.params`;
+theta = scale * theta_h), the angles phi of the robust-stability rows and the
+level tau (t = gamma^2 / gamma_ref^2 for a gamma objective). Problem::
 
-    minimize    t + rho |theta_h - theta_h,c|^2                    (rho: 1e-5 ... 1e-1)
-    subject to  t I - T^(j w_i)^H T^(j w_i) >= 0   for every sample w_i   (performance)
-                t I - T^(inf)' T^(inf)       >= 0
-                alpha(theta) = max_i Re l_i(A_cl) + 1e-7 |l_i| <= 0       (stability)
+    minimize    tau + rho |theta_h - theta_h,c|^2 + guard(theta_h)   (rho: 1e-5 ... 1)
+    subject to  performance rows at every sample w_i and at w = inf
                 Jury inequalities of every section (optional pole bound)
+                requirement rows (:mod:`.goals`)
 
-T^ = T / gamma_ref, T = G11 + G12 K (I - G22 K)^-1 G21 from the plant's
-precomputed frequency response. Each matrix inequality is written through
-*all* principal minors of the small Hermitian matrix (min(m1, p1) square): an
-exact, smooth description of positive semidefiniteness (leading minors alone
-admit spurious points). The per-sample function is one SX function mapped over
-the samples (inlining all samples into one SX function gives the same cost
-per IPOPT iteration but takes 3x longer to build), so the solver is built once
-per structure. Re-solves after a refinement use a second, warm-started solver
-(:data:`WARM_OPTIONS`, built on first use).
+Every function IPOPT evaluates is a CasADi expression; :mod:`.compiled` turns the
+whole NLP (objective, constraints, Jacobian, Hessian of the Lagrangian) into C
+code compiled once per problem structure, so no Python runs inside IPOPT's
+iterations.
 
-**Stability inside the problem.** alpha is evaluated exactly at every IPOPT
-iterate by a CasADi callback (LAPACK eigenvalues of the closed-loop A of the
-loop realization; gradient from left/right eigenvectors). Outside the stable
-domain the callback returns NaN, which IPOPT treats as an evaluation error
-and answers by cutting the step back: from a stable start *no iterate is ever
-unstable*. (A frequency-sampled problem alone has unstable minimizers: the
-sampled response of an unstable loop can be smaller; ``tests`` show one.) The
-bounded-real-lemma alternative with factored Lyapunov and slack matrices
-(X = L L' + eps I, -M = S S' + eps I) was implemented first and dropped: on the
-paper's plant (loop poles from 0.02 to 800 rad/s scaled, an actuator mode with
-2 % damping) its Jacobians were 1e3 times larger than the performance rows,
-IPOPT needed hundreds of iterations or failed, and each iteration of an
-order-8 design cost 30 ms.
+**Performance rows.** T^ = T / gamma_ref with T = G11 + G12 K (I - G22 K)^-1 G21
+from the plant's precomputed frequency response. For min(m1, p1) <= MINORS_MAX_M
+the condition t I - T^H T >= 0 is written through *all* principal minors of the
+small Hermitian matrix (exact and smooth; leading minors alone admit spurious
+points). Larger channels use *sampled directions*: t - |T^(j w_i) v_i|^2 >= 0
+for a unit vector v_i (the leading right singular vector of T at the current
+point, or of T' when p1 < m1). |T v|^2 <= sigma_max(T)^2 with equality at the
+leading vector, so the sampled level is a lower bound of the true one, as for
+the frequencies, and the refinement re-aims the directions at the current point.
+A row costs one solve of size nmeas and a product with G12, never an SVD, and its
+exact second derivatives are cheap (the plant's response is precomputed; only
+K(j w) depends on theta).
 
-All plant data are NLP parameters, so one compiled solver serves every
-restart, every refinement of the sample set and every plant of the same
-dimensions (module-level cache).
+**Stability: an exact test in the normalized coordinates, as the domain of the
+objective.** With A_cl(theta) = A_bar + B_bar M(theta) C_bar (the loop realization
+closed by K; M is small, (ncon + k) x (nmeas + k)) and the closed loop A_0 of the
+solve's start, each solve works in coordinates z = T x in which T A_0 T^-1 has a
+negative definite symmetric part: every real modal block of A_0 is normalized by
+its own Lyapunov solution (P~ = I certifies A_0), which is well conditioned
+whatever the spread of the poles (the paper's loops reach 7e-5 ... 800 rad/s
+scaled, where one Lyapunov solve with Q = I has a condition number of 1e16). The
+guard evaluates the Cayley transform A_d = (s I - A~)^-1 (s I + A~) of
+A~(theta) = T A_cl T^-1 and squares it until a power has Frobenius norm below 1/2
+(then the spectral radius of A_d is < 1: A~ is stable) or GUARD_SQUARINGS powers
+are spent (unstable, or within ~1e-15 of the boundary). The squarings are
+short-circuit conditionals in the generated code: at the start A_d is a
+contraction, so nearby a few squarings decide. The guard adds 0 to the objective
+on the stable set and NaN outside it, with no derivative: IPOPT treats the NaN as
+an evaluation error and cuts the step back, so from a stable start no iterate is
+unstable, and the guard never perturbs the optimality conditions. (A
+frequency-sampled problem alone has unstable minimizers: the sampled response of
+an unstable loop can be smaller; ``tests`` show one.) A demanded damping ratio zeta
+(requirement designs) runs the same test on the real form of e^(j asin zeta) A~,
+whose stability is exactly Re p <= -zeta |p| for every pole p. Two formulations
+were tried and dropped: the bounded-real lemma with factored Lyapunov and slack
+matrices (Jacobians 1e3 times the performance rows on the paper's plant, hundreds
+of iterations), and a Lyapunov certificate P~ as a variable tied to theta by the
+Lyapunov equality (P~ = I at the start): one full IPOPT step on the paper's plant
+left the equality violated by 130, because P~ changes like 1 / sigma with the slow
+modes' decay rates sigma, and IPOPT stalled restoring it. The exact eigenvalues
+are re-checked after every solve, and every gamma is certified independently
+(:func:`hinf_casadi.certify`).
+
+All plant data are NLP parameters, so one compiled solver serves every restart,
+every refinement of the sample set and every plant of the same dimensions
+(module-level cache, and the disk cache of :mod:`.compiled`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import scipy.linalg as sl
 
 from ..._lru import LRUCache
+from .compiled import compiled_nlpsol
 from .goals import (
     ACT_FIELDS,
     EPS_K,
@@ -56,14 +83,22 @@ from .goals import (
     GoalSpec,
     controller_stability_rows,
     damping_row,
+    feedthrough_row,
     limit_rows,
     passivity_rows,
     robust_rows,
 )
-from .params import SectionStructure, freq_response, pole_constraints, realization
+from .params import (
+    SectionStructure,
+    freq_response,
+    freq_response_grid,
+    pole_constraints,
+    realization,
+)
 
 __all__ = ["NLPKey", "FixedOrderNLP", "get_nlp", "validate_ipopt_options", "IPOPT_DEFAULTS",
-           "EPS_REL", "MINORS_MAX_M", "SIGMA_IPOPT", "uses_sigma_rows"]
+           "EPS_REL", "MINORS_MAX_M", "SIGMA_IPOPT", "uses_sigma_rows", "GUARD_SQUARINGS",
+           "N_INF_DIRS", "psd_minors", "top_direction"]
 
 #: IPOPT options used unless overridden (``ipopt`` option of fixed_order_synthesis).
 IPOPT_DEFAULTS = {
@@ -87,13 +122,20 @@ WARM_OPTIONS = {
     "ipopt.warm_start_mult_bound_push": 1e-8,
     "ipopt.warm_start_slack_bound_push": 1e-8,
 }
-#: the performance rows of min(m1, p1) <= MINORS_MAX_M are principal minors (exact
-#: derivatives of every order); larger channels use sigma_max by SVD (:class:`_SigmaMaxSq`)
+#: the performance rows of min(m1, p1) <= MINORS_MAX_M are principal minors; larger
+#: channels use sampled directions
 MINORS_MAX_M = 2
-#: IPOPT defaults (under the user's options) when the sigma_max rows are used
+#: IPOPT defaults (under the user's options) when the direction rows are used
 SIGMA_IPOPT: dict = {}
-#: relative damping demanded of every closed-loop pole: Re p <= -EPS_REL |p|
+#: relative damping demanded of every closed-loop pole by the stabilization of a start
+#: (the spectral abscissa Re p + EPS_REL |p| is minimized below 0)
 EPS_REL = 1e-7
+#: squarings of the stability guard's Cayley transform before a point counts as unstable
+#: (2^60 powers: a spectral radius below 1 - 1e-15 is decided)
+GUARD_SQUARINGS = 60
+#: direction rows at w = inf (the leading right singular vectors of T(inf) at the
+#: current point): used when the channel is larger than MINORS_MAX_M
+N_INF_DIRS = 2
 _CACHE = LRUCache(24)
 _VALIDATED: set = set()
 
@@ -109,6 +151,13 @@ class NLPKey:
     nslots: int
     ipopt: tuple
     goals: GoalSpec = GoalSpec()
+
+    def structure(self) -> str:
+        """The key without the IPOPT options (what the compiled code depends on)."""
+        return repr((self.st, self.n22, self.m1, self.p1, self.nslots, self.goals))
+
+
+# --------------------------------------------------------------------------- small SX algebra
 
 
 def _cdet(re, im, idx):
@@ -155,582 +204,87 @@ def _csolve(M, R):
     return X[:n, :], X[n:, :]
 
 
+def _diff_opts(n_in: int, n_diff: int) -> dict:
+    """Function options: only the first ``n_diff`` inputs are differentiable.
+
+    The other inputs are NLP parameters; without this, CasADi's derivative code also
+    carries the adjoints of every parameter (the slots' plant data), which tripled
+    the generated code and its compile time.
+    """
+    return {"is_diff_in": [i < n_diff for i in range(n_in)]}
+
+
 def _inv_real(M):
     if M.shape[0] == 1:
         return 1.0 / M
     return ca.inv(M)
 
 
-class _SpectralAbscissa(ca.Callback):
-    """CasADi callback: alpha(theta_h, q) = max_i (Re l_i + EPS_REL |l_i|).
+def _sym_from_vec(v, n, skew=False):
+    """The symmetric (or skew-symmetric) n x n SX matrix of the upper-triangle vector v."""
+    P = ca.SX(n, n)
+    k = 0
+    for i in range(n):
+        for j in range(i + (1 if skew else 0), n):
+            P[i, j] = v[k]
+            P[j, i] = -v[k] if skew else v[k]
+            k += 1
+    return P
 
-    l_i are the eigenvalues of the closed-loop A (loop realization with K),
-    computed by LAPACK at every call. The Jacobian comes from the left and
-    right eigenvectors of the maximizing eigenvalue (d l = w^H dA v / w^H v);
-    its own derivative is reported as zero (the constraint is inactive at a
-    strictly stable optimum, where its multiplier vanishes).
 
-    Parameters
-    ----------
-    name : str
-        CasADi function name.
-    fA, fJ : casadi.Function
-        (theta_h, q) -> closed-loop A, and -> d vec(A) / d theta_h.
-    nt, nq : int
-        Sizes of theta_h and of the parameter slice q.
-    jac : bool
-        Build the Jacobian callback (inputs theta_h, q, the nominal output;
-        outputs d alpha / d theta_h, d alpha / d q) instead of alpha itself.
+def _upper(M, strict=False):
+    """The upper-triangle entries of a square SX matrix as a column (row by row)."""
+    n = M.shape[0]
+    return ca.vertcat(*[M[i, j] for i in range(n) for j in range(i + (1 if strict else 0), n)])
+
+
+def _np_upper(M, strict=False):
+    n = M.shape[0]
+    return np.array([M[i, j] for i in range(n) for j in range(i + (1 if strict else 0), n)])
+
+
+def _cholesky_ok(P):
+    """SX condition: every pivot of the Cholesky factorization of symmetric P is > 0.
+
+    The factor's entries use max(pivot, tiny) so the expression stays finite; the
+    returned condition carries the definiteness.
     """
-
-    def __init__(self, name, fA, fJ, nt, nq, jac=False, eps_rel=EPS_REL, memo=None):
-        ca.Callback.__init__(self)
-        self.fA, self.fJ, self.nt, self.nq, self.jac = fA, fJ, nt, nq, jac
-        self.eps_rel = eps_rel
-        # the last point's decomposition, shared with the Jacobian callback: IPOPT asks for
-        # alpha, its Jacobian and the Hessian's pattern at the same iterate
-        self.memo = {"key": None, "val": None} if memo is None else memo
-        # CasADi holds callbacks by raw pointer: the Jacobian callback must stay referenced
-        self._refs = []
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return 3 if self.jac else 2
-
-    def get_n_out(self):
-        return 2 if self.jac else 1
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense([self.nt, self.nq, 1][i], 1)
-
-    def get_sparsity_out(self, i):
-        if not self.jac:
-            return ca.Sparsity.dense(1, 1)
-        return ca.Sparsity.dense(1, self.nt if i == 0 else self.nq)
-
-    def eig(self, th, q):
-        """Eigen-decomposition of the closed-loop A: (lam, V, index of alpha, alpha)."""
-        th_a = np.asarray(th, dtype=float)
-        q_a = np.asarray(q, dtype=float)
-        key = (th_a.tobytes(), q_a.tobytes())
-        if self.memo["key"] != key:
-            A = np.asarray(self.fA(th_a, q_a), dtype=float)
-            lam, V = np.linalg.eig(A)
-            c = lam.real + self.eps_rel * np.abs(lam)
-            i = int(np.argmax(c))
-            self.memo["val"] = (lam, V, i, float(c[i]))
-            self.memo["key"] = key
-        return self.memo["val"]
-
-    def gradient(self, th, q, lam, V, i):
-        """d alpha / d theta_h (1-D) at the eigenvalue ``lam[i]``; ``None`` if V is singular."""
-        try:
-            w = np.linalg.solve(V.T, np.eye(V.shape[0])[:, i])  # row i of V^-1
-        except np.linalg.LinAlgError:
-            return None
-        J = np.asarray(self.fJ(th, q), dtype=float)             # d vec(A) / d theta_h
-        # d l / d theta_k = w^T (dA_k) v with vec column-major: dA_k[r, c] = J[c * n + r, k]
-        outer = np.outer(w, V[:, i])                            # (r, c) -> w_r v_c
-        dl = outer.reshape(-1, order="F") @ J
-        li = lam[i]
-        return dl.real + self.eps_rel * (np.conj(li) * dl).real / max(abs(li), 1e-300)
-
-    def eval(self, arg):
-        th, q = arg[0], arg[1]
-        lam, V, i, c = self.eig(th, q)
-        if c >= 0 or not np.isfinite(c):
-            # outside the domain: IPOPT treats NaN as an evaluation error and cuts the step
-            # back, so no iterate after a stable start is ever unstable
-            if not self.jac:
-                return [np.nan]
-            return [np.full((1, self.nt), np.nan), np.zeros((1, self.nq))]
-        if not self.jac:
-            return [c]
-        dc = self.gradient(th, q, lam, V, i)
-        if dc is None:
-            return [np.zeros((1, self.nt)), np.zeros((1, self.nq))]
-        return [dc.reshape(1, -1), np.zeros((1, self.nq))]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        if not self.jac:
-            cb = _SpectralAbscissa(name, self.fA, self.fJ, self.nt, self.nq, jac=True,
-                                   eps_rel=self.eps_rel, memo=self.memo)
-            self._refs.append(cb)
-            return cb
-        ins = []
-        for i, nm in enumerate(inames):
-            sp = self.sparsity_in(i) if i < self.get_n_in() else \
-                self.sparsity_out(i - self.get_n_in())
-            ins.append(ca.MX.sym(nm, sp))
-        outs = []
-        for o in range(self.get_n_out()):
-            for i in range(self.get_n_in()):
-                r, c = self.sparsity_out(o).numel(), self.sparsity_in(i).numel()
-                # d^2 alpha / d theta_h^2 is reported as a dense zero block (the Hessian's
-                # pattern); the blocks of the parameters q (nq ~ n^2: 17000 for COMPleib
-                # HF1) are structural zeros: a dense one cost 11 s to build and 0.4 s per
-                # IPOPT iteration
-                dense = o == 0 and i == 0
-                outs.append(ca.MX.zeros(r, c) if dense else ca.MX(r, c))
-        return ca.Function(name, ins, outs, inames, onames)
-
-
-def _sigma_hessian(U, S, Vh, floor: float = 1e-8) -> np.ndarray:
-    """Hessians of sigma_max(T_k)^2 in the coordinates [vec Re T; vec Im T] (column-major).
-
-    ``U, S, Vh``: the full SVDs of the n matrices T_k (p x m), stacked. With
-    T = sum_j s_j u_j v_j^H and a simple s_1, the second-order term of
-    s_1(T + E)^2 is ||E v_1||^2 + sum_{j >= 2} |s_j u_j^H E v_1 + s_1 conj(u_1^H E v_j)|^2
-    / (s_1^2 - s_j^2) (eigenvalue perturbation of T^H T): a sum of squares of
-    real-linear functionals r(E), so the Hessian 2 Re(R^H W R) is positive
-    semidefinite. The gaps s_1^2 - s_j^2 are floored at ``floor * s_1^2`` (a
-    multiple s_1 is a kink). Returns an (n, 2 p m, 2 p m) array.
-    """
-    n, p, m = U.shape[0], U.shape[1], Vh.shape[1]
-    pm = p * m
-    s1 = S[:, 0]
-    u1, v1 = U[:, :, 0], Vh[:, 0, :].conj()
-
-    def vec(M):   # (..., p, m) -> (..., p m), column-major
-        return np.swapaxes(M, -1, -2).reshape(M.shape[:-2] + (pm,))
-
-    def rows(c):  # a^H E b = c . (vec Er + j vec Ei)
-        return np.concatenate([c, 1j * c], axis=-1)
-
-    eye = np.eye(p)
-    # ||E v1||^2: the functionals e_i^H E v1
-    R1 = rows(vec(eye[None, :, :, None] * v1[:, None, None, :]))           # (n, p, 2pm)
-    W1 = np.ones((n, p))
-    Vr = Vh[:, 1:, :].conj()                                               # (n, m-1, m)
-    R2 = s1[:, None, None] * rows(vec(u1.conj()[:, None, :, None] * Vr[:, :, None, :])).conj()
-    q = min(p, m)
-    if q > 1:
-        sj = S[:, 1:q]                                                     # (n, q-1)
-        Uj = U[:, :, 1:q]                                                  # (n, p, q-1)
-        RB = rows(vec(np.swapaxes(Uj.conj(), 1, 2)[:, :, :, None] * v1[:, None, None, :]))
-        R2[:, :q - 1] += sj[:, :, None] * RB
-    sj_all = np.zeros((n, m - 1))
-    sj_all[:, :q - 1] = S[:, 1:q]
-    gap = np.maximum(s1[:, None] ** 2 - sj_all ** 2, floor * np.maximum(s1[:, None] ** 2,
-                                                                        1e-300))
-    R = np.concatenate([R1, R2], axis=1)
-    W = np.concatenate([W1, 1.0 / gap], axis=1)
-    RW = np.swapaxes(R.conj(), 1, 2) * W[:, None, :]
-    return 2.0 * (RW @ R).real
-
-
-def _sigma_hessian_pullback(U, S, Vh, Kr, floor: float = 1e-8) -> np.ndarray:
-    """:func:`_sigma_hessian` composed with a real-linear map e -> dT (e real).
-
-    ``Kr[k, j, i, :]`` = d dT_k[i, j] / d e. The functionals of :func:`_sigma_hessian`
-    become rows of length e.size: the cost is that of the rows, not of the
-    (2 p m)^2 Hessian in T. Returns an (n, ne, ne) array.
-    """
-    n, p, m = U.shape[0], U.shape[1], Vh.shape[1]
-    s1 = S[:, 0]
-    u1, v1 = U[:, :, 0], Vh[:, 0, :].conj()
-    # two-operand contractions (a three-operand einsum loops over every index at once:
-    # 20 ms per call for COMPleib AC13, p = m = 28)
-    R1 = np.einsum("kj,kjit->kit", v1, Kr)                               # e_i^H dT v1
-    Vr = Vh[:, 1:, :].conj()                                             # (n, m-1, m)
-    uK = np.einsum("ki,kjit->kjt", u1.conj(), Kr)                        # u1^H dT e_j
-    R2 = s1[:, None, None] * np.einsum("kqj,kjt->kqt", Vr, uK).conj()
-    q = min(p, m)
-    if q > 1:
-        Uj = U[:, :, 1:q]
-        R2[:, :q - 1] += S[:, 1:q, None] * np.einsum("kiq,kit->kqt", Uj.conj(), R1)
-    sj = np.zeros((n, m - 1))
-    sj[:, :q - 1] = S[:, 1:q]
-    gap = np.maximum(s1[:, None] ** 2 - sj ** 2, floor * np.maximum(s1[:, None] ** 2, 1e-300))
-    R = np.concatenate([R1, R2], axis=1)
-    W = np.concatenate([np.ones((n, p)), 1.0 / gap], axis=1)
-    RW = np.swapaxes(R.conj(), 1, 2) * W[:, None, :]
-    return 2.0 * (RW @ R).real
-
-
-
-def _zero_jacobian(cb, name, inames, onames):
-    """The Jacobian past a callback's last exact level: structural zeros of the right shapes.
-
-    IPOPT never asks for it (the exact Hessian is the level-2 Jacobian); CasADi needs
-    a function with the Jacobian's signature when it builds the derivative graph.
-    """
-    n_in = cb.get_n_in()
-    ins = [ca.MX.sym(nm, cb.sparsity_in(i) if i < n_in else cb.sparsity_out(i - n_in))
-           for i, nm in enumerate(inames)]
-    outs = [ca.MX(cb.sparsity_out(o).numel(), cb.sparsity_in(i).numel())
-            for o in range(cb.get_n_out()) for i in range(n_in)]
-    return ca.Function(name, ins, outs, inames, onames)
-
-class _SigmaMaxSq(ca.Callback):
-    """CasADi callback: sigma_max(T_k)^2 of n complex p x m matrices T_k (batched SVD).
-
-    The performance rows when min(p, m) > MINORS_MAX_M (where the number of
-    principal minors, 2^m - 1 determinants of size up to m, explodes). Input:
-    Re and Im of [T_1, ..., T_n] (p x m n, the horzcat a mapped function
-    returns); output: the column of sigma_max(T_k)^2. First and second
-    derivatives are exact where sigma_max is simple: d sigma^2 = 2 sigma
-    Re(u^H dT v) with the leading singular vectors u, v, and the Hessian of
-    :func:`_sigma_hessian` (positive semidefinite); third derivatives are
-    reported as zero. Both are declared block-diagonal (sample k depends on T_k
-    only). The cost per evaluation is one batched SVD of the small closed-loop
-    matrices: it scales with the channel sizes and the number of samples, not
-    with the plant order (the plant's response is precomputed).
-
-    Parameters
-    ----------
-    name : str
-        CasADi function name.
-    p, m, n : int
-        Shape of each T_k and number of samples.
-    level : int
-        0: the values; 1: their Jacobian (inputs Tr, Ti, the nominal output;
-        outputs d / d vec(Tr), d / d vec(Ti)); 2: the Jacobian of level 1.
-    """
-
-    def __init__(self, name, p, m, n, level=0):
-        ca.Callback.__init__(self)
-        self.p, self.m, self.n, self.level = p, m, n, level
-        pm = p * m
-        k = np.repeat(np.arange(n), pm)
-        c = np.arange(pm * n)
-        self._sp_jac = ca.Sparsity.triplet(n, pm * n, k.tolist(), c.tolist())
-        # level 2: row (k + c n) of vec(J), column c'; c, c' in the block of sample k; the
-        # column-major order of its nonzeros is that of the blocks' column-major order
-        kk = np.repeat(np.arange(n), pm * pm)
-        jl = np.tile(np.arange(pm), n * pm)                  # row-block index (fast)
-        jc = np.tile(np.repeat(np.arange(pm), pm), n)        # column-block index
-        rows = kk + (kk * pm + jl) * n
-        cols = kk * pm + jc
-        self._sp_hess = ca.Sparsity.triplet(n * pm * n, pm * n, rows.tolist(), cols.tolist())
-        self._refs = []
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return (2, 3, 5)[self.level]
-
-    def get_n_out(self):
-        return (1, 2, 6)[self.level]
-
-    def get_sparsity_in(self, i):
-        if i < 2:
-            return ca.Sparsity.dense(self.p, self.m * self.n)
-        return ca.Sparsity.dense(self.n, 1) if i == 2 else self._sp_jac
-
-    def get_sparsity_out(self, i):
-        if self.level == 0:
-            return ca.Sparsity.dense(self.n, 1)
-        if self.level == 1:
-            return self._sp_jac
-        if i % 3 == 2:
-            return ca.Sparsity(self.n * self.p * self.m * self.n, self.n)
-        return self._sp_hess
-
-    def _svd(self, arg, full):
-        p, m, n = self.p, self.m, self.n
-        Tr = np.asarray(arg[0], dtype=float).reshape(p, m, n, order="F")
-        Ti = np.asarray(arg[1], dtype=float).reshape(p, m, n, order="F")
-        T = np.transpose(Tr + 1j * Ti, (2, 0, 1))            # (n, p, m)
-        if not np.all(np.isfinite(T)):
-            return T, None
-        return T, np.linalg.svd(T, full_matrices=full)
-
-    def eval(self, arg):
-        T, usv = self._svd(arg, self.level == 2)
-        if usv is None:
-            return _nan_outputs(self)
-        U, S, Vh = usv
-        s = S[:, 0]
-        if self.level == 0:
-            return [s * s]
-        if self.level == 1:
-            # G_k[i, j] = 2 s conj(u_i) v_j, nonzeros in vec (column-major) order per sample
-            G = 2.0 * s[:, None, None] * U[:, :, 0].conj()[:, :, None] * Vh[:, 0, :].conj()[
-                :, None, :]
-            Gv = np.transpose(G, (0, 2, 1)).reshape(-1)
-            return [ca.DM(self._sp_jac, Gv.real.tolist()),
-                    ca.DM(self._sp_jac, (-Gv.imag).tolist())]
-        pm = self.p * self.m
-        blocks = _sigma_hessian(U, S, Vh)
-        out = []
-        a, b = slice(0, pm), slice(pm, None)
-        for sl in ((a, a), (a, b), None, (b, a), (b, b), None):
-            if sl is None:
-                out.append(ca.DM(self.get_sparsity_out(2), 0.0))
-                continue
-            rr, cc = sl
-            nz = np.swapaxes(blocks[:, rr, cc], 1, 2).reshape(-1)
-            out.append(ca.DM(self._sp_hess, nz.tolist()))
-        return out
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        if self.level < 2:
-            cb = _SigmaMaxSq(name, self.p, self.m, self.n, level=self.level + 1)
-            self._refs.append(cb)
-            return cb
-        return _zero_jacobian(self, name, inames, onames)
-
-
-def _nan_outputs(cb) -> list:
-    """NaN in every output of callback ``cb``: IPOPT then rejects the trial point."""
-    return [ca.DM(cb.get_sparsity_out(i), np.nan) for i in range(cb.get_n_out())]
-
-
-def _loop_svd(G11, G12, G21, G22, K):
-    """(M, R, T, svd of T) per sample: M = (I - G22 K)^-1, R = M G21, T = G11 + G12 K R.
-
-    The SVD is ``None`` when T has a non-finite entry (a singular I - G22 K).
-    """
-    M = np.linalg.inv(np.eye(G22.shape[-2])[None] - G22 @ K)
-    R = M @ G21
-    T = G11 + G12 @ K @ R
-    return M, R, T, (np.linalg.svd(T, full_matrices=True) if np.all(np.isfinite(T)) else None)
-
-
-class _StaticSigma(ca.Callback):
-    """CasADi callback: sigma_max(T(j w_k))^2 of a static gain K = D_K at n samples.
-
-    The performance rows of a static gain on a large channel (min(m1, p1) >
-    MINORS_MAX_M), in the controller's own coordinates: with M = (I - G22 K)^-1,
-    T = G11 + G12 K M G21, and a perturbation E of K,
-    T(K + E) = T + L E R + L E N E R + O(E^3) with L = G12 (I + K M G22),
-    R = M G21, N = M G22. So the gradient is 2 s Re(conj(a) b^T) with
-    a = L^H u, b = R v (u, v the leading singular vectors), and the Hessian is
-    that of 2 s Re(a^H E N E b) plus the positive semidefinite second-order term
-    of sigma^2 (:func:`_sigma_hessian`) composed with E -> L E R. Its cost per
-    sample is O(p1 m1 min(p1, m1) + (nu ny)^2 (p1 + m1)): it scales with the
-    plant's channels and the number of controller coordinates, never with a
-    Jacobian of every entry of T (which a chain through T costs).
-
-    Input: theta_h (nt = nu ny, row-major D_K / scale); output: the n values.
-    The sample data (scale and the slots of the NLP's parameter vector) are set
-    by :meth:`set_data` before each solve (:meth:`FixedOrderNLP.solve`), not
-    passed as a CasADi input: converting them at every evaluation cost more than
-    the evaluation. The decomposition of the last theta_h is shared by the three
-    derivative levels.
-    """
-
-    def __init__(self, name, dims, nslots, nsp, level=0, shared=None, nt=None):
-        ca.Callback.__init__(self)
-        self.dims, self.n, self.nsp, self.level = dims, nslots, nsp, level
-        p1, m1, nu, ny = dims
-        self.nt = nu * ny if nt is None else nt    # set before construct() asks the sparsity
-        self.shared = {"data": None, "key": None, "val": None} if shared is None else shared
-        self._refs = []
-        self.construct(name, {})
-
-    def set_data(self, scale, slots):
-        """The scale of theta and the (nsp * n) slot parameters of the next solve."""
-        scale = np.asarray(scale, dtype=float).ravel()
-        self.shared["data"] = (scale, self._blocks(scale, slots))
-        self.shared["key"] = None
-
-    def get_n_in(self):
-        return (1, 2, 3)[self.level]
-
-    def get_n_out(self):
-        return (1, 1, 2)[self.level]
-
-    def get_sparsity_in(self, i):
-        n, nt = self.n, self.nt
-        return [ca.Sparsity.dense(nt, 1), ca.Sparsity.dense(n, 1), ca.Sparsity.dense(n, nt)][i]
-
-    def get_sparsity_out(self, i):
-        n, nt = self.n, self.nt
-        if self.level == 0:
-            return ca.Sparsity.dense(n, 1)
-        if self.level == 1:
-            return ca.Sparsity.dense(n, nt)
-        return ca.Sparsity.dense(n * nt, nt) if i == 0 else ca.Sparsity(n * nt, n)
-
-    def _blocks(self, scale, slots):
-        p1, m1, nu, ny = self.dims
-        S = np.asarray(slots, dtype=float).reshape(self.n, self.nsp)
-        out, pos = [], 1
-        for a, b in ((p1, m1), (p1, nu), (ny, m1), (ny, nu)):
-            re = S[:, pos:pos + a * b].reshape(self.n, b, a).transpose(0, 2, 1)
-            pos += a * b
-            im = S[:, pos:pos + a * b].reshape(self.n, b, a).transpose(0, 2, 1)
-            pos += a * b
-            out.append(re + 1j * im)
-        return out
-
-    def _decompose(self, th):
-        """:meth:`_compute` at theta_h, cached for the last theta_h (shared by all levels)."""
-        sh = self.shared
-        key = th.tobytes()
-        if sh["key"] != key:
-            if sh["data"] is None:
-                raise RuntimeError(f"{type(self).__name__}: set_data() was not called "
-                                   "before the solve")
-            sh["val"] = self._compute(th, sh["data"])
-            sh["key"] = key
-        return sh["val"]
-
-    def _compute(self, th, data):
-        """(K, M, R, T, U, S, Vh) at theta_h."""
-        scale, (G11, G12, G21, G22) = data
-        p1, m1, nu, ny = self.dims
-        K = (scale * th).reshape(nu, ny)
-        return (K, *_loop_svd(G11, G12, G21, G22, K))
-
-    def _top(self, arg):
-        """theta_h, its decomposition and sigma_max per sample (``None``: T not finite)."""
-        th = np.asarray(arg[0], dtype=float).ravel()
-        dec = self._decompose(th)
-        if dec[4] is None:
-            return None
-        return th, dec, dec[4][1][:, 0]
-
-    def _directions(self, dec):
-        """(L, a, b): L = G12 (I + K M G22), a = L^H u1, b = R v1 (top singular pair)."""
-        K, M, R = dec[:3]
-        U, _, Vh = dec[4]
-        _G11, G12, _G21, G22 = self.shared["data"][1]
-        L = G12 + G12 @ K @ M @ G22
-        a = np.einsum("kpr,kp->kr", L.conj(), U[:, :, 0])
-        b = np.einsum("kcm,km->kc", R, Vh[:, 0, :].conj())
-        return L, a, b
-
-    def eval(self, arg):
-        top = self._top(arg)
-        if top is None:
-            return _nan_outputs(self)
-        th, dec, s = top
-        if self.level == 0:
-            return [s * s]
-        K, M, R, T, (U, S, Vh) = dec
-        p1, m1, nu, ny = self.dims
-        n, nt = self.n, self.nt
-        scale, (G11, G12, G21, G22) = self.shared["data"]
-        L, a, b = self._directions(dec)
-        G = 2.0 * s[:, None, None] * (a.conj()[:, :, None] * b[:, None, :]).real
-        J = G.reshape(n, nt) * scale[None, :]
-        if self.level == 1:
-            return [J]
-        N = M @ G22                                           # (n, ny, nu)
-        # 2 s Re(a^H E N E b): e^T Q e with Q[(r,c),(r',c')] = conj(a_r) N[c,r'] b[c']
-        Q = (a.conj()[:, :, None, None, None] * N[:, None, :, :, None]
-             * b[:, None, None, None, :]).reshape(n, nt, nt)
-        H1 = 2.0 * s[:, None, None] * (Q + np.swapaxes(Q, 1, 2)).real
-        # second-order term of sigma^2 composed with E -> L E R (E real): the T-space
-        # Hessian on [vec Re dT; vec Im dT] pulled back by d vec(dT) / d vec(E)
-        # dT[i, j] = sum_(r,c) L[i, r] R[c, j] E[r, c]: Kr[k, j, i, (r, c)]
-        Kr = np.einsum("kcm,kpr->kmprc", R, L).reshape(n, m1, p1, nt)
-        H2 = _sigma_hessian_pullback(U, S, Vh, Kr)
-        H = (H1 + H2) * scale[None, :, None] * scale[None, None, :]
-        # rows of vec(J) (n x nt, column-major): (k, j) -> k + j n; columns theta_h
-        Hv = np.transpose(H, (2, 0, 1)).reshape(n * nt, nt)   # [j * n + k, l] = H[k, j, l]
-        return [Hv, ca.DM(self.get_sparsity_out(1), 0.0)]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        if self.level < 2:
-            cb = _StaticSigma(name, self.dims, self.n, self.nsp, level=self.level + 1,
-                              shared=self.shared)
-            self._refs.append(cb)
-            return cb
-        return _zero_jacobian(self, name, inames, onames)
-
-
-class _DirectSigma(_StaticSigma):
-    """CasADi callback: sigma_max(T(j w_k))^2 of a dynamic MIMO controller at n samples.
-
-    The performance rows of a controller with k > 0 states and nu ny > 1, in the
-    controller's own coordinates theta_h (:class:`_StaticSigma` is the case k = 0):
-    with K(j w) = K(theta) and its first and second derivatives K_i, K_ij (one
-    SX function of the section coordinates at one frequency, mapped over the
-    samples: 2 nu ny entries, never the p1 m1 entries of T),
-
-    * gradient: 2 s Re(a^H K_i b), a = L^H u, b = R v (as for a static gain);
-    * Hessian: 2 s Re(a^H (K_i N K_j + K_j N K_i) b) (the loop's second-order
-      term) + 2 s Re(a^H K_ij b) (the controller's curvature, a weighted SX
-      Hessian) + the positive semidefinite second-order term of sigma^2 pulled
-      back through theta -> L K_i R.
-
-    The cost per sample is O(p1 m1 min(p1, m1) + nu ny nt (p1 + m1) + nt^2 (nu + ny)):
-    it scales with the channels and the controller's coordinates, not with a
-    Jacobian of every entry of T.
-    """
-
-    def __init__(self, name, dims, nslots, nsp, nt, fK, fKH, level=0, shared=None):
-        self.fK, self.fKH = fK, fKH
-        _StaticSigma.__init__(self, name, dims, nslots, nsp, level=level, shared=shared, nt=nt)
-
-    def set_data(self, scale, slots, omega=None, beta=None):
-        """As :meth:`_StaticSigma.set_data`, plus the sections' omega and beta."""
-        scale = np.asarray(scale, dtype=float).ravel()
-        S = np.asarray(slots, dtype=float).reshape(self.n, self.nsp)
-        self.shared["data"] = (scale, self._blocks(scale, slots),
-                               (ca.DM(scale), ca.DM(np.asarray(omega, float)),
-                                ca.DM(np.asarray(beta, float)), ca.DM(S[:, 0]).T))
-        self.shared["key"] = None
-
-    def _compute(self, th, data):
-        """(K, M, R, T, usv, dK) at theta_h."""
-        scale, (G11, G12, G21, G22), (pS, pw, pb, wrow) = data
-        p1, m1, nu, ny = self.dims
-        n, nt, nk = self.n, self.nt, nu * ny
-        kv, jk = self.fK(ca.DM(th), pS, pw, pb, wrow)
-        kv = np.asarray(kv)                                     # (2 nk, n)
-        K = (kv[:nk] + 1j * kv[nk:]).T.reshape(n, nu, ny)
-        jk = np.asarray(jk).reshape(2 * nk, n, nt)              # horzcat of (2 nk, nt)
-        dK = np.transpose(jk[:nk] + 1j * jk[nk:], (1, 0, 2)).reshape(n, nu, ny, nt)
-        return (K, *_loop_svd(G11, G12, G21, G22, K), dK)
-
-    def eval(self, arg):
-        top = self._top(arg)
-        if top is None:
-            return _nan_outputs(self)
-        th, dec, s = top
-        if self.level == 0:
-            return [s * s]
-        K, M, R, T, (U, S, Vh), dK = dec
-        p1, m1, nu, ny = self.dims
-        n, nt = self.n, self.nt
-        scale, (G11, G12, G21, G22), (pS, pw, pb, wrow) = self.shared["data"]
-        L, a, b = self._directions(dec)
-        g = a.conj()[:, :, None] * b[:, None, :]              # (n, nu, ny)
-        J = 2.0 * s[:, None] * np.einsum("krc,krcl->kl", g, dK).real
-        if self.level == 1:
-            return [J]
-        N = M @ G22                                           # (n, ny, nu)
-        x = np.einsum("kr,krcl->kcl", a.conj(), dK)           # a^H K_i   (n, ny, nt)
-        y = np.einsum("krcl,kc->krl", dK, b)                  # K_j b     (n, nu, nt)
-        Q = np.einsum("kcl,kcr,krm->klm", x, N, y)
-        H1 = 2.0 * s[:, None, None] * (Q + np.swapaxes(Q, 1, 2)).real
-        gs = (2.0 * s[:, None] * g.reshape(n, nu * ny)).T     # (nk, n)
-        cw = ca.DM(np.concatenate([gs.real, -gs.imag], axis=0))
-        H3 = np.asarray(self.fKH(ca.DM(th), pS, pw, pb, wrow, cw)).reshape(nt, n, nt)
-        H3 = np.transpose(H3, (1, 0, 2))
-        Kr = np.einsum("kpr,krml->kmpl", L, np.einsum("krcl,kcm->krml", dK, R))
-        H2 = _sigma_hessian_pullback(U, S, Vh, Kr)
-        H = H1 + H2 + H3
-        Hv = np.transpose(H, (2, 0, 1)).reshape(n * nt, nt)
-        return [Hv, ca.DM(self.get_sparsity_out(1), 0.0)]
-
-    def get_jacobian(self, name, inames, onames, opts):
-        if self.level < 2:
-            cb = _DirectSigma(name, self.dims, self.n, self.nsp, self.nt, self.fK, self.fKH,
-                              level=self.level + 1, shared=self.shared)
-            self._refs.append(cb)
-            return cb
-        return _StaticSigma.get_jacobian(self, name, inames, onames, opts)
+    n = P.shape[0]
+    L = [[None] * n for _ in range(n)]
+    ok = 1
+    for j in range(n):
+        d = P[j, j]
+        for k in range(j):
+            d = d - L[j][k] * L[j][k]
+        ok = ca.logic_and(ok, d > 0)
+        ljj = ca.sqrt(ca.fmax(d, 1e-300))
+        L[j][j] = ljj
+        for i in range(j + 1, n):
+            s = P[i, j]
+            for k in range(j):
+                s = s - L[i][k] * L[j][k]
+            L[i][j] = s / ljj
+    return ok
+
+
+def top_direction(T: np.ndarray, transposed: bool, count: int = 1) -> np.ndarray:
+    """Leading right singular vectors of T (of T' when ``transposed``): (count, q) array."""
+    To = T.T if transposed else T
+    if not np.all(np.isfinite(To)):
+        q = To.shape[1]
+        return np.eye(q)[:count].astype(complex)
+    _u, _s, vh = np.linalg.svd(To)
+    return vh[:count].conj()
+
+
+# --------------------------------------------------------------------------- the NLP
 
 
 class FixedOrderNLP:
-    """A compiled CasADi/IPOPT solver for one :class:`NLPKey` (see module docstring).
+    """IPOPT solvers (compiled) for one :class:`NLPKey` (see the module docstring).
 
-    The per-sample constraint is one SX function mapped over the samples, so
-    building the solver costs the same for 20 or 200 samples.
+    The per-sample constraint is one SX function mapped over the samples, so the
+    generated code and the build time do not grow with the number of samples.
     """
 
     def __init__(self, key: NLPKey):
@@ -742,9 +296,14 @@ class FixedOrderNLP:
         N = n22 + k
         self.N = N
         self.m = min(m1, p1)
-        self.use_ttH = p1 < m1  # t I - T T^H (p1 x p1) when it is the smaller one
+        self.transposed = p1 < m1
+        self.perf = "minors" if self.m <= MINORS_MAX_M else "directions"
+        self.use_ttH = self.transposed
         SX = ca.SX
         nt = st.ntheta
+        self.ntheta = nt
+        goals = key.goals
+        self.goals = goals
         # ---------------------------------------------------------------- SX pieces
         th = SX.sym("theta_h", nt)          # theta = scale .* theta_h (variable scaling)
         ts = SX.sym("t")
@@ -754,156 +313,71 @@ class FixedOrderNLP:
         theta = pS * th
         wl = [pw[j] for j in range(ns)]
         bl = [pb[j] for j in range(ns)]
-        # one frequency sample: parameters [w, G11 re/im, G12 re/im, G21 re/im, G22 re/im]
-        shapes = [(p1, m1), (p1, nu), (ny, m1), (ny, nu)]
-        nsp = 1 + sum(2 * a * b for a, b in shapes)
-        self.nsp = nsp
-        ps = SX.sym("slot", nsp)
-        w = ps[0]
-        pos = 1
-        G = []
-        for a, b in shapes:
-            re = ca.reshape(ps[pos:pos + a * b], a, b)
-            pos += a * b
-            im = ca.reshape(ps[pos:pos + a * b], a, b)
-            pos += a * b
-            G.append((re, im))
-        G11, G12, G21, G22 = G
-        K = freq_response(st, theta, wl, bl, w, zeros=SX.zeros)
-        GK = _cmul(G22, K)
-        M = (SX.eye(ny) - GK[0], -GK[1])
-        Yc = _csolve(M, G21)
-        T = _cmul(G12, _cmul(K, Yc))
-        T = (G11[0] + T[0], G11[1] + T[1])
-        # m <= MINORS_MAX_M: principal minors (exact, smooth, exact Hessian); larger: the
-        # sigma_max callback (the number of minors is 2^m - 1, each a det of size <= m)
-        self.perf = "minors" if self.m <= MINORS_MAX_M else "sigma"
-        self._sig = []     # the sigma_max callbacks (CasADi holds them by raw pointer)
-        self._static = None    # the static-gain callback, whose data solve() sets
-        self._static_inf = None    # ... and that of the infinite-frequency row
-        # MIMO controllers (nu ny > 1): sigma_max^2 by a callback in the controller's own
-        # coordinates (:class:`_StaticSigma`, :class:`_DirectSigma`), whose cost per sample
-        # does not grow with a symbolic complex solve of size ny (25 ms per IPOPT iteration
-        # for COMPleib AC8's principal minors, ny = 5) or with a chain through T's entries
-        self.direct = nu * ny > 1 and key.goals.hinf is not None
-        if self.direct:
-            self.nper = 1
-            f_T = None
-            if st.order:
-                wsym = SX.sym("w_k")
-                Kre, Kim = freq_response(st, theta, wl, bl, wsym, zeros=SX.zeros)
-                kvec = ca.vertcat(ca.vec(Kre.T), ca.vec(Kim.T))
-                cw = SX.sym("cw", kvec.shape[0])
-                fK1 = ca.Function("K_jw", [th, pS, pw, pb, wsym],
-                                  [kvec, ca.jacobian(kvec, th)])
-                fKH1 = ca.Function("K_hess", [th, pS, pw, pb, wsym, cw],
-                                   [ca.hessian(ca.dot(cw, kvec), th)[0]])
-                self._kfun = (fK1.map(key.nslots, "serial"), fKH1.map(key.nslots, "serial"))
-        elif self.perf == "minors":
-            f_slot = ca.Function("slot_minors", [th, ts, pS, pw, pb, ps],
-                                 [ca.vertcat(*self._minors(T, ts))])
-            self.nper = f_slot.size1_out(0)
-        else:
-            f_T = ca.Function("slot_T", [th, pS, pw, pb, ps], [T[0], T[1]])
-            self.nper = 1
-        # infinite frequency
+        f_slot, self.nsp, self.nper = self._slot_function(st, th, ts, pS, pw, pb, theta, wl,
+                                                          bl, m1, p1)
         pD22 = SX.sym("D22", ny, nu)
         pD11 = SX.sym("D11n", p1, m1)
         pD12 = SX.sym("D12n", p1, nu)
         pD21 = SX.sym("D21", ny, m1)
         Ak, Bk, Ck, Dk = realization(st, theta, wl, bl, zeros=SX.zeros)
-        Einf = _inv_real(SX.eye(ny) - pD22 @ Dk)
-        Tinf = pD11 + pD12 @ Dk @ Einf @ pD21
-        inf_args = [th, ts, pS, pw, pb, pD11, pD12, pD21, pD22]
-        if self.perf == "minors":
-            f_inf = ca.Function("inf_minors", inf_args,
-                                [ca.vertcat(*self._minors((Tinf, SX.zeros(p1, m1)), ts))])
+        f_inf, self.ninf_par = self._inf_function(th, ts, pS, pw, pb, Dk, pD11, pD12, pD21,
+                                                  pD22)
+        # closed-loop structure A_cl = A_bar + B_bar M C_bar and the stability block
+        E = _inv_real(SX.eye(nu) - Dk @ pD22)
+        if k:
+            Mcl = ca.vertcat(ca.horzcat(E @ Dk, E @ Ck),
+                             ca.horzcat(Bk @ (SX.eye(ny) + pD22 @ E @ Dk),
+                                        Ak + Bk @ pD22 @ E @ Ck))
         else:
-            f_Tinf = ca.Function("inf_T", [a for i, a in enumerate(inf_args) if i != 1],
-                                 [Tinf, SX.zeros(p1, m1)])
-            f_inf = self._sigma_rows(f_Tinf, inf_args, 1, 1)
-        # closed-loop stability of the loop realization (the spectral-abscissa callback)
-        self._stab = self._stability_callback("spectral_abscissa", st, th, theta, wl, bl, pS,
-                                              pw, pb, n22, nu, ny, nt,
-                                              eps_rel=max(EPS_REL, key.goals.min_damping))
-        self.nq = self._stab.nq
+            Mcl = E @ Dk
+        self.r1, self.r2 = nu + k, ny + k
+        self._fM = ca.Function("M_cl", [th, pS, pw, pb, pD22],
+                               [ca.vec(Mcl), ca.jacobian(ca.vec(Mcl), th)])
+        self.beta_rot = math.asin(min(goals.min_damping, 0.5)) if goals.min_damping > 0 else 0.0
+        f_stab, _ = self._stability_function(th, pS, pw, pb, pD22, Mcl)
         # pole bound
         pr = SX.sym("invrho_sec", ns)
         pc = pole_constraints(st, theta, [pr[j] for j in range(ns)])
         f_pole = ca.Function("poles", [th, pS, pr], [ca.vertcat(*[e for e, _, _ in pc])
-                                                      if pc else SX.zeros(0, 1)])
-        goals = key.goals
-        self.goals = goals
-        rows = self._goal_functions(st, th, pS, pw, pb, theta, wl, bl, n22, nu, ny, nt)
-        self._rows = rows   # keeps the callbacks alive as long as the solver
+                                                      if pc else SX.zeros(0, 1)],
+                             _diff_opts(3, 1))
+        rows = self._goal_functions(st, th, pS, pw, pb, theta, wl, bl)
+        self._rows = rows
         # ---------------------------------------------------------------- parameters
-        self.sizes_p = [("scale", nt), ("omega", ns), ("beta", ns),
-                        ("A22", n22 * n22), ("B22", n22 * nu), ("C22", ny * n22),
-                        ("D22", ny * nu), ("invrho", ns), ("D11n", p1 * m1),
-                        ("D12n", p1 * nu), ("D21", ny * m1), ("slots", nsp * key.nslots),
-                        ("center", nt), ("prox", 1)]
+        r1, r2 = self.r1, self.r2
+        self.sizes_p = [("scale", nt), ("omega", ns), ("beta", ns), ("D22", ny * nu),
+                        ("invrho", ns), ("D11n", p1 * m1), ("D12n", p1 * nu),
+                        ("D21", ny * m1), ("slots", self.nsp * key.nslots),
+                        ("infdir", self.ninf_par), ("center", nt), ("prox", 1),
+                        ("Af", N * N), ("Bt", N * r1), ("Ct", r2 * N), ("shift", 1)]
         if rows:
             self.sizes_p += [("act", len(ACT_FIELDS)), ("pas", goals.n_pas), ("beta_fix", 1),
                              ("dmp", 3 * goals.n_dmp), ("d_fix", 1), ("tmax", 1),
                              ("rs", goals.n_rs * RS_SLOT), ("rs_margin", 1)]
         self.np = sum(n for _, n in self.sizes_p)
-
-        def split(p):
-            P, o = {}, 0
-            for name, n in self.sizes_p:
-                P[name] = p[o:o + n]
-                o += n
-            return P
-
-        n_inf = f_inf.size1_out(0)
         # ---------------------------------------------------------------- MX problem
         MX = ca.MX
         n_phi = goals.n_rs
-        x = MX.sym("x", nt + n_phi + 1)    # [theta_h; phi (robust-stability angles); tau]
+        self.n_phi = n_phi
+        x = MX.sym("x", nt + n_phi + 1)   # [theta_h; phi; tau]
         p = MX.sym("p", self.np)
-        P = split(p)
+        P = self._split(p)
         xth = x[:nt]
         xphi = x[nt:nt + n_phi]
         xt = x[-1]
-        g_stab = self._stab(xth, p[:self.nq])
-        blocks = [("stab", g_stab, -np.inf, 0.0)]
+        D22m = ca.reshape(P["D22"], ny, nu)
+        guard = f_stab(xth, P["scale"], P["omega"], P["beta"], D22m, ca.reshape(P["Af"], N, N),
+                       ca.reshape(P["Bt"], N, r1), ca.reshape(P["Ct"], r2, N), P["shift"][0])
+        blocks = []
         if goals.hinf is not None:
             t_h = xt if goals.hinf == "objective" else P["tmax"][0]
-            slots = ca.reshape(P["slots"], nsp, key.nslots)
-            if self.direct and st.order:
-                cb = _DirectSigma("direct_sigma", (p1, m1, nu, ny), key.nslots, nsp, nt,
-                                  *self._kfun)
-                self._sig.append(cb)
-                self._static = cb
-                g_slots = t_h - cb(xth)
-            elif self.perf == "minors" and not self.direct:
-                F = f_slot.map(key.nslots, "serial")
-                g_slots = F(xth, t_h, P["scale"], P["omega"], P["beta"], slots)
-            elif st.order == 0:
-                cb = _StaticSigma("static_sigma", (p1, m1, nu, ny), key.nslots, nsp)
-                self._sig.append(cb)
-                self._static = cb
-                g_slots = t_h - cb(xth)
-            else:
-                Tr, Ti = f_T.map(key.nslots, "serial")(xth, P["scale"], P["omega"], P["beta"],
-                                                       slots)
-                g_slots = t_h - self._sigma_cb(p1, m1, key.nslots)(Tr, Ti)
-            if self.direct and self.perf == "sigma" and not st.strictly_proper:
-                # T(inf) = D11 + D12 D_K (I - D22 D_K)^-1 D21 depends on D_K only (the last
-                # nu ny coordinates): the static-gain callback with one slot. Through T's
-                # entries its Hessian is (2 p1 m1)^2 numbers per evaluation: 2.4e6 for
-                # COMPleib AC13 (p1 = m1 = 28), 50 of its 84 s
-                cb_inf = _StaticSigma("static_sigma_inf", (p1, m1, nu, ny), 1, nsp)
-                self._sig.append(cb_inf)
-                self._static_inf = cb_inf
-                g_inf = t_h - cb_inf(xth[nt - nu * ny:])
-            else:
-                g_inf = f_inf(xth, t_h, P["scale"], P["omega"], P["beta"],
-                              ca.reshape(P["D11n"], p1, m1), ca.reshape(P["D12n"], p1, nu),
-                              ca.reshape(P["D21"], ny, m1), ca.reshape(P["D22"], ny, nu))
+            slots = ca.reshape(P["slots"], self.nsp, key.nslots)
+            F = f_slot.map(key.nslots, "serial")
+            g_slots = F(xth, t_h, P["scale"], P["omega"], P["beta"], slots)
+            g_inf = f_inf(xth, t_h, P["scale"], P["omega"], P["beta"],
+                          ca.reshape(P["D11n"], p1, m1), ca.reshape(P["D12n"], p1, nu),
+                          ca.reshape(P["D21"], ny, m1), D22m, P["infdir"])
             blocks += [("samples", ca.vec(g_slots), 0.0, np.inf), ("inf", g_inf, 0.0, np.inf)]
-        else:
-            n_inf = 0
         g_pole = f_pole(xth, P["scale"], P["invrho"])
         blocks.append(("poles", g_pole, None, None))
         if rows:
@@ -921,150 +395,106 @@ class FixedOrderNLP:
                 lbg += [lo] * n
                 ubg += [hi] * n
         if goals.hinf is None:
-            self.slices["samples"] = slice(1, 1)
-            self.slices["inf"] = slice(1, 1)
+            self.slices["samples"] = slice(0, 0)
+            self.slices["inf"] = slice(0, 0)
         self.lbg = np.asarray(lbg, dtype=float)
         self.ubg = np.asarray(ubg, dtype=float)
         self.nx = x.shape[0]
-        self.ntheta = nt
         opts = {"print_time": False, "error_on_fail": False, "show_eval_warnings": False}
         for kk, vv in key.ipopt:
             opts["ipopt." + kk] = vv
         # proximal term: pole-zero pairs and redundant sections have flat directions; a
         # small pull towards the centre makes the Hessian regular (the caller re-centres)
-        f = xt + P["prox"][0] * ca.sumsqr(xth - P["center"])
-        self._problem = {"x": x, "f": f, "g": g, "p": p}
-        self._opts = opts
-        self.solver = ca.nlpsol("fixed_order_hinf", "ipopt", self._problem, opts)
-        self._solver_warm = None
+        # the stability guard (0, or NaN outside the stable set) is part of the objective,
+        # which IPOPT evaluates at every trial point: an unstable trial point is an
+        # evaluation error, and IPOPT cuts its step back
+        f = xt + P["prox"][0] * ca.sumsqr(xth - P["center"]) + guard
+        problem = {"x": x, "f": f, "g": g, "p": p}
+        name = "hinf_fo_" + hashlib.sha256(key.structure().encode()).hexdigest()[:10]
+        self._solvers = compiled_nlpsol(name, problem, opts, key.structure(),
+                                        variants={"warm": WARM_OPTIONS})
         self.lbx = -np.inf * np.ones(self.nx)
         self.ubx = np.inf * np.ones(self.nx)
         if goals.objective == "hinf":
             self.lbx[-1] = 0.0
-        del n_inf
+        # numeric copies used outside IPOPT (start quality, stabilization, directions)
+        self._fK = None
 
-    @staticmethod
-    def _stability_callback(name, st, th, theta, wl, bl, pS, pw, pb, n, nu, ny, nt,
-                            eps_rel=EPS_REL):
-        """The spectral-abscissa callback of the loop (A, B, C, D) of order n closed by K.
-
-        Its second input q = [scale, omega, beta, vec A, vec B, vec C, vec D] carries
-        the section normalization and the loop realization (scaled units).
-        """
+    # ----------------------------------------------------------------- performance rows
+    def _slot_function(self, st, th, ts, pS, pw, pb, theta, wl, bl, m1, p1):
+        """(f(theta_h, t, scale, omega, beta, slot) -> rows, slot size, rows per slot)."""
         SX = ca.SX
-        Ak, Bk, Ck, Dk = realization(st, theta, wl, bl, zeros=SX.zeros)
-        pA = SX.sym("A22", n, n)
-        pB = SX.sym("B22", n, nu)
-        pC = SX.sym("C22", ny, n)
-        pD22 = SX.sym("D22", ny, nu)
-        E = _inv_real(SX.eye(nu) - Dk @ pD22)
-        A11 = pA + pB @ E @ Dk @ pC
-        if st.order:
-            A12 = pB @ E @ Ck
-            A21 = Bk @ (pC + pD22 @ E @ Dk @ pC)
-            A22 = Ak + Bk @ pD22 @ E @ Ck
-            Acl = ca.vertcat(ca.horzcat(A11, A12), ca.horzcat(A21, A22))
+        ny, nu = st.nmeas, st.ncon
+        if self.perf == "minors":
+            shapes = [(p1, m1), (p1, nu), (ny, m1), (ny, nu)]
+        elif self.transposed:
+            # rows on T': a = G11' v (m1), G12o = G21' (m1 x ny), b = G12n' v (nu),
+            # G22o = G22' (nu x ny), K' (ny x nu)
+            shapes = [(m1, 1), (m1, ny), (nu, 1), (nu, ny)]
         else:
-            Acl = A11
-        q = ca.vertcat(pS, pw, pb, ca.vec(pA), ca.vec(pB), ca.vec(pC), ca.vec(pD22))
-        fA = ca.Function("Acl", [th, q], [Acl])
-        fJ = ca.Function("dAcl", [th, q], [ca.jacobian(ca.vec(Acl), th)])
-        return _SpectralAbscissa(name, fA, fJ, nt, q.shape[0], eps_rel=eps_rel)
+            shapes = [(p1, 1), (p1, nu), (ny, 1), (ny, nu)]
+        nsp = 1 + sum(2 * a * b for a, b in shapes)
+        ps = SX.sym("slot", nsp)
+        w = ps[0]
+        pos, G = 1, []
+        for a, b in shapes:
+            re = ca.reshape(ps[pos:pos + a * b], a, b)
+            pos += a * b
+            im = ca.reshape(ps[pos:pos + a * b], a, b)
+            pos += a * b
+            G.append((re, im))
+        K = freq_response(st, theta, wl, bl, w, zeros=SX.zeros)
+        if self.perf == "minors":
+            G11, G12, G21, G22 = G
+            GK = _cmul(G22, K)
+            M = (SX.eye(ny) - GK[0], -GK[1])
+            Yc = _csolve(M, G21)
+            T = _cmul(G12, _cmul(K, Yc))
+            T = (G11[0] + T[0], G11[1] + T[1])
+            rows = self._minors(T, ts)
+            return ca.Function("slot_minors", [th, ts, pS, pw, pb, ps],
+                               [ca.vertcat(*rows)], _diff_opts(6, 2)), nsp, len(rows)
+        a, G12o, b, G22o = G
+        Ko = (K[0].T, K[1].T) if self.transposed else K
+        GK = _cmul(G22o, Ko)
+        nyo = G22o[0].shape[0]
+        xv = _csolve((SX.eye(nyo) - GK[0], -GK[1]), b)
+        Tv = _cmul(G12o, _cmul(Ko, xv))
+        Tr, Ti = a[0] + Tv[0], a[1] + Tv[1]
+        row = ts - ca.sumsqr(Tr) - ca.sumsqr(Ti)
+        return ca.Function("slot_direction", [th, ts, pS, pw, pb, ps], [row],
+                           _diff_opts(6, 2)), nsp, 1
 
-    # ----------------------------------------------------------------- requirement blocks
-    def _goal_functions(self, st, th, pS, pw, pb, theta, wl, bl, n22, nu, ny, nt) -> dict:
-        """SX functions of the requirement rows of :class:`~.goals.GoalSpec` (empty: none)."""
-        goals = self.goals
-        if goals.default:
-            self._rs_size = 0
-            return {}
+    def _inf_function(self, th, ts, pS, pw, pb, Dk, pD11, pD12, pD21, pD22):
+        """(f(theta_h, t, scale, omega, beta, D11n, D12n, D21, D22, infdir) -> rows, size)."""
         SX = ca.SX
-        pact = SX.sym("act", len(ACT_FIELDS))
-        act = {name: pact[i] for i, name in enumerate(ACT_FIELDS)}
-        beta, dval = SX.sym("beta_box"), SX.sym("d")
-        out = {}
-        if goals.n_pas:
-            w_s = SX.sym("w_pas")
-            out["pas"] = ca.Function("pas_rows", [th, pS, pw, pb, pact, w_s, beta],
-                                     [ca.vertcat(*passivity_rows(st, theta, wl, bl, w_s, beta,
-                                                                 act))])
-            out["lim"] = ca.Function("pas_limits", [th, pS, pw, pb, pact, beta],
-                                     [ca.vertcat(*limit_rows(st, theta, wl, bl, beta, act))])
-        if goals.n_dmp:
-            pd = SX.sym("pair", 3)
-            out["dmp"] = ca.Function("dmp_row", [th, pS, pw, pb, pact, pd, dval],
-                                     [damping_row(st, theta, wl, bl, pd[0], pd[1], pd[2], dval,
-                                                  act)])
-        if goals.k_stable and st.order:
-            out["ks"] = ca.Function("k_stable", [th, pS],
-                                    [ca.vertcat(*controller_stability_rows(st, theta))])
-        if goals.k_stable and not st.strictly_proper and st.nmeas == st.ncon == 1:
-            # keep the loop's algebraic part 1 - D22 D_K away from 0: maximizing damping
-            # otherwise drives it towards an ill-posed loop (a closed-loop pole near
-            # infinity, whose eigenvalues no certificate can trust)
-            d22 = SX.sym("D22_wp", 1, 1)
-            dk = realization(st, theta, wl, bl, zeros=SX.zeros)[3]
-            out["wp"] = ca.Function("well_posed", [th, pS, pw, pb, d22],
-                                    [1.0 - d22[0, 0] * dk[0, 0]])
-        self._rs_size = RS_SLOT
-        if goals.n_rs:
-            phi, slot, margin = SX.sym("phi"), SX.sym("rs_slot", RS_SLOT), SX.sym("rs_margin")
-            out["rs"] = ca.Function("rs_rows", [th, pS, pw, pb, phi, slot, margin],
-                                    [ca.vertcat(*robust_rows(st, theta, wl, bl, phi, slot,
-                                                             margin))])
-        out["_"] = None   # marks "goal blocks present" even when only k_stable is
-        return out
-
-    @staticmethod
-    def _phi(xphi):
-        """The angle variables as a 1 x n row for the mapped rows."""
-        return ca.reshape(xphi, 1, xphi.shape[0])
-
-    def _goal_blocks(self, rows, xth, xphi, xt, P) -> list:
-        """(name, MX rows, lower, upper) of the requirement blocks."""
-        goals, blocks = self.goals, []
-        args = (xth, P["scale"], P["omega"], P["beta"], P["act"])
-        beta = -xt if goals.objective == "passivity" else P["beta_fix"][0]
-        dref = P["act"][ACT_FIELDS.index("dref")]
-        d = -xt * dref if goals.objective == "damping" else P["d_fix"][0]
-        if "pas" in rows:
-            F = rows["pas"].map(goals.n_pas, "serial")
-            blocks.append(("pas", ca.vec(F(*args, ca.reshape(P["pas"], 1, goals.n_pas), beta)),
-                           0.0, np.inf))
-            blocks.append(("lim", rows["lim"](*args, beta), 0.0, np.inf))
-        if "dmp" in rows:
-            F = rows["dmp"].map(goals.n_dmp, "serial")
-            blocks.append(("dmp", ca.vec(F(*args, ca.reshape(P["dmp"], 3, goals.n_dmp), d)),
-                           0.0, np.inf))
-        if "ks" in rows:
-            blocks.append(("ks", rows["ks"](xth, P["scale"]), EPS_K, np.inf))
-        if "wp" in rows:
-            blocks.append(("wp", rows["wp"](xth, P["scale"], P["omega"], P["beta"],
-                                            ca.reshape(P["D22"], 1, 1)), WELL_POSED, np.inf))
-        if goals.n_rs:
-            F = rows["rs"].map(goals.n_rs, "serial")
-            phi = self._phi(xphi)
-            blocks.append(("rs", ca.vec(F(xth, P["scale"], P["omega"], P["beta"], phi,
-                                          ca.reshape(P["rs"], RS_SLOT, goals.n_rs),
-                                          P["rs_margin"][0])), 0.0, np.inf))
-        return blocks
-
-    def _sigma_cb(self, p, m, n):
-        """A new batched sigma_max^2 callback for n samples (kept alive by the NLP)."""
-        cb = _SigmaMaxSq(f"sigma_max_sq_{len(self._sig)}", p, m, n)
-        self._sig.append(cb)
-        return cb
-
-    def _sigma_rows(self, f_T, args, it, n):
-        """MX function of ``args``: t - sigma_max(T)^2 with T = f_T(args without t).
-
-        ``args[it]`` is the level t; the others are SX symbols whose shapes are copied.
-        """
-        mx = [ca.MX.sym(f"a{i}", a.sparsity()) for i, a in enumerate(args)]
-        Tr, Ti = f_T(*[a for i, a in enumerate(mx) if i != it])
-        p, m = f_T.size_out(0)
-        return ca.Function(f"{f_T.name()}_sigma", mx,
-                           [mx[it] - self._sigma_cb(p, m // n, n)(Tr, Ti)])
+        ny, nu = pD22.shape
+        args = [th, ts, pS, pw, pb, pD11, pD12, pD21, pD22]
+        if self.perf == "minors":
+            Einf = _inv_real(SX.eye(ny) - pD22 @ Dk)
+            Tinf = pD11 + pD12 @ Dk @ Einf @ pD21
+            pdir = SX.sym("infdir", 0)
+            rows = self._minors((Tinf, SX.zeros(*Tinf.shape)), ts)
+            return ca.Function("inf_minors", args + [pdir], [ca.vertcat(*rows)],
+                               _diff_opts(10, 2)), 0
+        if self.transposed:
+            Do, D12o, D22o = Dk.T, pD21.T, pD22.T
+            po = pD11.shape[1]
+        else:
+            Do, D12o, D22o = Dk, pD12, pD22
+            po = pD11.shape[0]
+        nyo = D22o.shape[0]
+        per = po + nyo
+        pdir = SX.sym("infdir", N_INF_DIRS * per)
+        Einf = _inv_real(SX.eye(nyo) - D22o @ Do)
+        rows = []
+        for i in range(N_INF_DIRS):
+            a = pdir[i * per:i * per + po]
+            b = pdir[i * per + po:(i + 1) * per]
+            Tv = a + D12o @ (Do @ (Einf @ b))
+            rows.append(ts - ca.sumsqr(Tv))
+        return ca.Function("inf_directions", args + [pdir], [ca.vertcat(*rows)],
+                           _diff_opts(10, 2)), N_INF_DIRS * per
 
     def _minors(self, T, t):
         Tr, Ti = T
@@ -1081,50 +511,315 @@ class FixedOrderNLP:
         Hi = -Hi
         return psd_minors(Hr, Hi, m)
 
-    # ----------------------------------------------------------------- helpers
-    def spectral(self, theta_h, p):
-        """(alpha, d alpha / d theta_h) of the spectral-abscissa constraint (numpy).
+    # ----------------------------------------------------------------- stability block
+    def _stability_function(self, th, pS, pw, pb, pD22, Mcl):
+        """SX/MX function (theta_h, ..., Af, Bt, Ct, shift) -> 0 if the loop is stable, else NaN.
 
-        Unlike the callback inside the NLP, alpha is returned also where it is
-        >= 0 (the stabilization of an unstable start minimizes it).
+        A~ = Af + Bt M(theta) Ct is the closed loop in the normalized coordinates of
+        the solve's start. Its Cayley transform A_d = (s I - A~)^-1 (s I + A~) (shift
+        s > 0) has spectral radius < 1 iff A~ is stable; that holds iff some power
+        A_d^(2^j) has Frobenius norm < 1/2 (a norm of a power bounds the spectral
+        radius of the power; for a stable A~ the powers tend to 0). The squarings
+        stop at the first such power (short-circuit conditionals in the generated
+        code): at the normalized start A_d is a contraction, so near it a few
+        squarings decide; after GUARD_SQUARINGS the point counts as unstable (a
+        spectral radius within ~1e-15 of 1). With a demanded damping ratio the test
+        runs on the real form of e^(j beta) A~, whose stability is the sector
+        condition Re p <= -sin(beta) |p|.
         """
-        q = np.asarray(p, dtype=float)[:self.nq]
-        lam, V, i, c = self._stab.eig(theta_h, q)
-        dc = self._stab.gradient(theta_h, q, lam, V, i)
-        return c, (np.zeros(self.ntheta) if dc is None else dc)
+        SX, MX = ca.SX, ca.MX
+        N, r1, r2 = self.N, self.r1, self.r2
+        pAf, pBt, pCt = SX.sym("Af", N, N), SX.sym("Bt", N, r1), SX.sym("Ct", r2, N)
+        At = pAf + pBt @ (Mcl @ pCt)
+        if self.beta_rot:
+            c, s_ = math.cos(self.beta_rot), math.sin(self.beta_rot)
+            At = ca.vertcat(ca.horzcat(c * At, -s_ * At), ca.horzcat(s_ * At, c * At))
+        fA = ca.Function("A_normalized", [th, pS, pw, pb, pD22, pAf, pBt, pCt], [At])
+        n = At.shape[0]
+        X = MX.sym("X", n, n)
+        level = ca.Function(f"stable_{GUARD_SQUARINGS}", [X],
+                            [ca.if_else(ca.sumsqr(X) < 0.25, 0.0, np.nan, True)])
+        for j in range(GUARD_SQUARINGS - 1, -1, -1):
+            level = ca.Function(f"stable_{j}", [X],
+                                [ca.if_else(ca.sumsqr(X) < 0.25, 0.0, level(X @ X), True)])
+        mth, mS, mw, mb = (MX.sym(nm, a.sparsity()) for nm, a in
+                           (("th", th), ("pS", pS), ("pw", pw), ("pb", pb)))
+        mD22 = MX.sym("D22", pD22.sparsity())
+        mAf, mBt, mCt = MX.sym("Af", N, N), MX.sym("Bt", N, r1), MX.sym("Ct", r2, N)
+        msh = MX.sym("shift")
+        A = fA(mth, mS, mw, mb, mD22, mAf, mBt, mCt)
+        eye = ca.DM.eye(n)
+        Ad = ca.solve(msh * eye - A, msh * eye + A, "qr")
+        self._fA = fA
+        # no input is differentiable: the guard is 0 wherever it is defined
+        return ca.Function("stability_guard", [mth, mS, mw, mb, mD22, mAf, mBt, mCt, msh],
+                           [level(Ad)], {"is_diff_in": [False] * 9,
+                                         "is_diff_out": [False]}), 0
+
+    def stability_params(self, theta_h, scale, omegas, betas, loop) -> tuple:
+        """(Af, Bt, Ct, shift) of the stability guard, normalized at theta_h (numpy).
+
+        ``loop`` = (A22, B2, C2, D22), scaled units. When the closed loop at theta_h
+        is not stable (a start not yet stabilized) the identity transform is used
+        (the NLP is not solved from such a point).
+        """
+        A22, B2, C2, D22 = (np.asarray(Mx, dtype=float) for Mx in loop)
+        N, k = self.N, self.key.st.order
+        n = A22.shape[0]
+        Abar = np.zeros((N, N))
+        Abar[:n, :n] = A22
+        Bbar = np.zeros((N, self.r1))
+        Bbar[:n, :B2.shape[1]] = B2
+        Cbar = np.zeros((self.r2, N))
+        Cbar[:C2.shape[0], :n] = C2
+        if k:
+            Bbar[n:, B2.shape[1]:] = np.eye(k)
+            Cbar[C2.shape[0]:, n:] = np.eye(k)
+        Mv = np.asarray(self._fM(theta_h, scale, omegas, betas, D22)[0], dtype=float)
+        A0 = Abar + Bbar @ Mv.reshape(self.r1, self.r2, order="F") @ Cbar
+        T, Ti = _normalizing_transform(A0, self.beta_rot)
+        Af = T @ Abar @ Ti
+        Bt, Ct = T @ Bbar, Cbar @ Ti
+        with np.errstate(all="ignore"):
+            lam = np.abs(np.linalg.eigvals(A0)) if N else np.ones(1)
+        lam = lam[np.isfinite(lam) & (lam > 0)]
+        # the Cayley shift: the geometric mean of the pole magnitudes balances the
+        # contraction of the slowest and the fastest poles
+        shift = float(np.exp(np.mean(np.log(lam)))) if lam.size else 1.0
+        return Af, Bt, Ct, shift
+
+    def spectral(self, theta_h, p):
+        """(alpha, d alpha / d theta_h) with alpha = max_i Re l_i + eps |l_i| (numpy).
+
+        l_i are the closed-loop eigenvalues (similar to the normalized A~ of the
+        parameter vector ``p``), eps = max(EPS_REL, the demanded damping ratio).
+        Used outside IPOPT, to stabilize a start; alpha is returned also where it
+        is >= 0.
+        """
+        eps = max(EPS_REL, self.goals.min_damping)
+        N = self.N
+        Af = self._param(p, "Af").reshape(N, N, order="F")
+        Bt = self._param(p, "Bt").reshape(N, self.r1, order="F")
+        Ct = self._param(p, "Ct").reshape(self.r2, N, order="F")
+        D22 = self._param(p, "D22")
+        Mv, J = self._fM(theta_h, self._param(p, "scale"), self._param(p, "omega"),
+                         self._param(p, "beta"), D22.reshape(self.key.st.nmeas,
+                                                              self.key.st.ncon, order="F"))
+        M = np.asarray(Mv, dtype=float).reshape(self.r1, self.r2, order="F")
+        A = Af + Bt @ M @ Ct
+        with np.errstate(all="ignore"):
+            lam, V = np.linalg.eig(A)
+        if not np.all(np.isfinite(lam)):
+            return math.inf, np.zeros(self.ntheta)
+        c = lam.real + eps * np.abs(lam)
+        i = int(np.argmax(c))
+        try:
+            w = np.linalg.solve(V.T, np.eye(N)[:, i])     # row i of V^-1
+        except np.linalg.LinAlgError:
+            return float(c[i]), np.zeros(self.ntheta)
+        # d l = w^T Bt dM Ct v: with dM = reshape(J dtheta)
+        left = w @ Bt                                       # (r1,)
+        right = Ct @ V[:, i]                                # (r2,)
+        outer = np.outer(left, right).reshape(-1, order="F")
+        dl = outer @ np.asarray(J, dtype=float)
+        li = lam[i]
+        g = dl.real + eps * (np.conj(li) * dl).real / max(abs(li), 1e-300)
+        return float(c[i]), np.asarray(g, dtype=float)
+
+    # ----------------------------------------------------------------- requirement blocks
+    def _goal_functions(self, st, th, pS, pw, pb, theta, wl, bl) -> dict:
+        """SX functions of the requirement rows of :class:`~.goals.GoalSpec` (empty: none)."""
+        goals = self.goals
+        if goals.default:
+            self._rs_size = 0
+            return {}
+        SX = ca.SX
+        pact = SX.sym("act", len(ACT_FIELDS))
+        act = {name: pact[i] for i, name in enumerate(ACT_FIELDS)}
+        beta, dval = SX.sym("beta_box"), SX.sym("d")
+        out = {}
+        if goals.n_pas:
+            w_s = SX.sym("w_pas")
+            # beta is the objective's variable when passivity is maximized
+            out["pas"] = ca.Function("pas_rows", [th, pS, pw, pb, pact, w_s, beta],
+                                     [ca.vertcat(*passivity_rows(st, theta, wl, bl, w_s, beta,
+                                                                 act))],
+                                     {"is_diff_in": [True, False, False, False, False, False,
+                                                     True]})
+            out["lim"] = ca.Function("pas_limits", [th, pS, pw, pb, pact, beta],
+                                     [ca.vertcat(*limit_rows(st, theta, wl, bl, beta, act))],
+                                     {"is_diff_in": [True, False, False, False, False, True]})
+            if not st.strictly_proper:
+                out["dkpos"] = ca.Function("dk_nonnegative", [th, pS, pw, pb, pact],
+                                           [feedthrough_row(st, theta, wl, bl, act)],
+                                           _diff_opts(5, 1))
+        if goals.n_dmp:
+            pd = SX.sym("pair", 3)
+            out["dmp"] = ca.Function("dmp_row", [th, pS, pw, pb, pact, pd, dval],
+                                     [damping_row(st, theta, wl, bl, pd[0], pd[1], pd[2], dval,
+                                                  act)],
+                                     {"is_diff_in": [True, False, False, False, False, False,
+                                                     True]})
+        if goals.k_stable and st.order:
+            out["ks"] = ca.Function("k_stable", [th, pS],
+                                    [ca.vertcat(*controller_stability_rows(st, theta))],
+                                    _diff_opts(2, 1))
+        if goals.k_stable and not st.strictly_proper and st.nmeas == st.ncon == 1:
+            # keep the loop's algebraic part 1 - D22 D_K away from 0: maximizing damping
+            # otherwise drives it towards an ill-posed loop (a closed-loop pole near
+            # infinity, whose eigenvalues no certificate can trust)
+            d22 = SX.sym("D22_wp", 1, 1)
+            dk = realization(st, theta, wl, bl, zeros=SX.zeros)[3]
+            out["wp"] = ca.Function("well_posed", [th, pS, pw, pb, d22],
+                                    [1.0 - d22[0, 0] * dk[0, 0]], _diff_opts(5, 1))
+        self._rs_size = RS_SLOT
+        if goals.n_rs:
+            phi, slot, margin = SX.sym("phi"), SX.sym("rs_slot", RS_SLOT), SX.sym("rs_margin")
+            out["rs"] = ca.Function("rs_rows", [th, pS, pw, pb, phi, slot, margin],
+                                    [ca.vertcat(*robust_rows(st, theta, wl, bl, phi, slot,
+                                                             margin))],
+                                    {"is_diff_in": [True, False, False, False, True, False,
+                                                    False]})
+        out["_"] = None   # marks "goal blocks present" even when only k_stable is
+        return out
+
+    def _goal_blocks(self, rows, xth, xphi, xt, P) -> list:
+        """(name, MX rows, lower, upper) of the requirement blocks."""
+        goals, blocks = self.goals, []
+        args = (xth, P["scale"], P["omega"], P["beta"], P["act"])
+        beta = -xt if goals.objective == "passivity" else P["beta_fix"][0]
+        dref = P["act"][ACT_FIELDS.index("dref")]
+        d = -xt * dref if goals.objective == "damping" else P["d_fix"][0]
+        if "pas" in rows:
+            F = rows["pas"].map(goals.n_pas, "serial")
+            blocks.append(("pas", ca.vec(F(*args, ca.reshape(P["pas"], 1, goals.n_pas), beta)),
+                           0.0, np.inf))
+            blocks.append(("lim", rows["lim"](*args, beta), 0.0, np.inf))
+        if "dkpos" in rows:
+            blocks.append(("dkpos", rows["dkpos"](*args), 0.0, np.inf))
+        if "dmp" in rows:
+            F = rows["dmp"].map(goals.n_dmp, "serial")
+            blocks.append(("dmp", ca.vec(F(*args, ca.reshape(P["dmp"], 3, goals.n_dmp), d)),
+                           0.0, np.inf))
+        if "ks" in rows:
+            blocks.append(("ks", rows["ks"](xth, P["scale"]), EPS_K, np.inf))
+        if "wp" in rows:
+            blocks.append(("wp", rows["wp"](xth, P["scale"], P["omega"], P["beta"],
+                                            ca.reshape(P["D22"], 1, 1)), WELL_POSED, np.inf))
+        if goals.n_rs:
+            F = rows["rs"].map(goals.n_rs, "serial")
+            phi = ca.reshape(xphi, 1, xphi.shape[0])
+            blocks.append(("rs", ca.vec(F(xth, P["scale"], P["omega"], P["beta"], phi,
+                                          ca.reshape(P["rs"], RS_SLOT, goals.n_rs),
+                                          P["rs_margin"][0])), 0.0, np.inf))
+        return blocks
+
+    # ----------------------------------------------------------------- parameters
+    def _split(self, p):
+        P, o = {}, 0
+        for name, n in self.sizes_p:
+            P[name] = p[o:o + n]
+            o += n
+        return P
+
+    def controller_response(self, theta_h, scale, omegas, betas, w) -> np.ndarray:
+        """K(j w) of the scaled coordinates theta_h (numpy), (nw, ncon, nmeas)."""
+        theta = np.asarray(theta_h, dtype=float) * np.asarray(scale, dtype=float)
+        return freq_response_grid(self.key.st, theta, omegas, betas, np.asarray(w, float))
 
     def pack_params(self, scale, omegas, betas, inv_rho, loop, D11n, D12n, D21, slots,
-                    center, prox, goal=None):
+                    center, prox, goal=None, dirs=None):
         """Parameter vector (order of :attr:`sizes_p`).
 
         ``slots`` is a list of (w, G11n, G12n, G21, G22) with complex arrays
-        (G11 and G12 already divided by gamma_ref); ``center`` and ``prox`` are
-        the centre theta_h,c and the weight rho of the proximal term. ``goal``
-        holds the requirement blocks' data (:meth:`_goal_params`).
+        (G11 and G12 already divided by gamma_ref); ``loop`` = (A22, B2, C2, D22);
+        ``center`` and ``prox`` are the centre theta_h,c (also the point whose closed
+        loop normalizes the Lyapunov certificate) and the weight rho of the proximal
+        term. ``goal`` holds the requirement blocks' data (:meth:`_goal_params`).
+        ``dirs`` (direction rows only): per slot a unit vector or None (the leading
+        right singular vector at the centre).
         """
-        A22, B22, C22, D22 = loop
-        vec = [np.asarray(scale, float), np.asarray(omegas, float), np.asarray(betas, float)]
-        for M in (A22, B22, C22, D22):
-            vec.append(np.asarray(M, dtype=float).reshape(-1, order="F"))
-        vec.append(np.asarray(inv_rho, float))
+        D22 = np.asarray(loop[3], dtype=float)
+        vec = [np.asarray(scale, float), np.asarray(omegas, float), np.asarray(betas, float),
+               D22.reshape(-1, order="F"), np.asarray(inv_rho, float)]
         for M in (D11n, D12n, D21):
             vec.append(np.asarray(M, dtype=float).reshape(-1, order="F"))
         if len(slots) != self.key.nslots:
             raise RuntimeError(f"{len(slots)} samples given; the NLP has {self.key.nslots}")
-        for w, *G in slots:
-            vec.append(np.array([w], dtype=float))
-            for M in G:
-                M = np.asarray(M)
-                vec.append(M.real.reshape(-1, order="F"))
-                vec.append(M.imag.reshape(-1, order="F"))
+        if self.perf == "minors":
+            for w, *G in slots:
+                vec.append(np.array([w], dtype=float))
+                for M in G:
+                    M = np.asarray(M)
+                    vec.append(M.real.reshape(-1, order="F"))
+                    vec.append(M.imag.reshape(-1, order="F"))
+        else:
+            vec.append(self._direction_slots(slots, center, scale, omegas, betas, dirs))
+        vec.append(self._inf_directions(center, scale, D11n, D12n, D21, D22))
         vec.append(np.asarray(center, dtype=float))
         vec.append(np.array([prox], dtype=float))
+        Af, Bt, Ct, shift = self.stability_params(center, scale, omegas, betas, loop)
+        for M in (Af, Bt, Ct):
+            vec.append(np.asarray(M, dtype=float).reshape(-1, order="F"))
+        vec.append(np.array([shift]))
         if self._rows:
             vec += self._goal_params(goal or {})
         p = np.concatenate(vec)
         if p.size != self.np:
             raise RuntimeError(f"parameter vector has {p.size} entries; the NLP needs {self.np}")
         return p
+
+    def _direction_slots(self, slots, center, scale, omegas, betas, dirs) -> np.ndarray:
+        """Slot data of the direction rows: w, a = G11o v, G12o, b = G21o v, G22o."""
+        ws = np.array([s[0] for s in slots], dtype=float)
+        G11 = np.stack([np.asarray(s[1]) for s in slots])
+        G12 = np.stack([np.asarray(s[2]) for s in slots])
+        G21 = np.stack([np.asarray(s[3]) for s in slots])
+        G22 = np.stack([np.asarray(s[4]) for s in slots])
+        if self.transposed:
+            G11o = np.swapaxes(G11, 1, 2)
+            G12o = np.swapaxes(G21, 1, 2)
+            G21o = np.swapaxes(G12, 1, 2)
+            G22o = np.swapaxes(G22, 1, 2)
+        else:
+            G11o, G12o, G21o, G22o = G11, G12, G21, G22
+        V = np.zeros((ws.size, G11o.shape[2]), dtype=complex)
+        need = [i for i in range(ws.size) if dirs is None or dirs[i] is None]
+        if need:
+            K = self.controller_response(center, scale, omegas, betas, ws[need])
+            T = _closed_loop(G11[need], G12[need], G21[need], G22[need], K)
+            for j, i in enumerate(need):
+                V[i] = top_direction(T[j], self.transposed)[0]
+        for i in range(ws.size):
+            if dirs is not None and dirs[i] is not None:
+                V[i] = np.asarray(dirs[i], dtype=complex)
+        a = np.einsum("kij,kj->ki", G11o, V)
+        b = np.einsum("kij,kj->ki", G21o, V)
+        parts = [ws[:, None]]
+        for M in (a, G12o, b, G22o):
+            Mf = np.swapaxes(M, -1, -2).reshape(ws.size, -1) if M.ndim == 3 else M
+            parts += [Mf.real, Mf.imag]
+        return np.concatenate(parts, axis=1).reshape(-1)
+
+    def _inf_directions(self, center, scale, D11n, D12n, D21, D22) -> np.ndarray:
+        """Data of the w = inf direction rows: [D11o v, D21o v] per leading vector v."""
+        if self.perf == "minors":
+            return np.zeros(0)
+        st = self.key.st
+        from .params import _dk, _np_zeros, _unpack
+
+        theta = np.asarray(center, dtype=float) * np.asarray(scale, dtype=float)
+        Dk = _dk(st, _unpack(st, theta)[1], _np_zeros)
+        D11n, D12n, D21 = (np.asarray(M, dtype=float) for M in (D11n, D12n, D21))
+        with np.errstate(all="ignore"):
+            Tinf = D11n + D12n @ Dk @ np.linalg.solve(np.eye(D22.shape[0]) - D22 @ Dk, D21)
+        V = top_direction(Tinf, self.transposed, count=min(N_INF_DIRS, Tinf.shape[
+            0 if self.transposed else 1])).real
+        if V.shape[0] < N_INF_DIRS:
+            V = np.vstack([V, np.repeat(V[-1:], N_INF_DIRS - V.shape[0], axis=0)])
+        D11o, D21o = (D11n.T, D12n.T) if self.transposed else (D11n, D21)
+        out = [np.concatenate([D11o @ v, D21o @ v]) for v in V]
+        return np.concatenate(out)
 
     def _goal_params(self, goal: dict) -> list:
         """Parameter pieces of the requirement blocks, in the order of :attr:`sizes_p`.
@@ -1159,38 +854,30 @@ class FixedOrderNLP:
             o += n
         raise KeyError(name)
 
-    def warm_solver(self):
-        """The same NLP with IPOPT warm-started from given multipliers (built on first use).
+    # ----------------------------------------------------------------- solving
+    @property
+    def mode(self) -> str:
+        """"compiled" or "vm" (CasADi's virtual machine): what the next solve runs on."""
+        return self._solvers.mode
 
-        Used for the re-solves after a refinement of the samples: the previous
-        solution and its multipliers (0 for the replaced samples) are a good
-        primal-dual start, so a small initial barrier parameter suffices.
-        """
-        if self._solver_warm is None:
-            opts = dict(self._opts)
-            opts.update(WARM_OPTIONS)
-            self._solver_warm = ca.nlpsol("fixed_order_hinf_warm", "ipopt", self._problem, opts)
-        return self._solver_warm
+    @property
+    def solver(self):
+        """The IPOPT solver (compiled once the library exists)."""
+        return self._solvers.solvers["main"]
+
+    def warm_solver(self):
+        """The same NLP with IPOPT warm-started from given multipliers."""
+        return self._solvers.solvers["warm"]
 
     def solve(self, x0, p, lam_x0=None, lam_g0=None):
         """Run IPOPT; return (x, lam_x, lam_g, f, stats).
 
-        With multipliers ``lam_g0`` the warm-started solver is used.
+        ``x0`` is [theta_h; phi; tau]. With multipliers ``lam_g0`` the warm-started
+        solver is used.
         """
-        args = {"x0": x0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg,
-                "ubg": self.ubg}
-        if isinstance(self._static, _DirectSigma):
-            self._static.set_data(self._param(p, "scale"), self._param(p, "slots"),
-                                  self._param(p, "omega"), self._param(p, "beta"))
-        elif self._static is not None:
-            self._static.set_data(self._param(p, "scale"), self._param(p, "slots"))
-        if self._static_inf is not None:
-            nk = self.key.st.ncon * self.key.st.nmeas
-            slot = [np.zeros(1)]
-            for name in ("D11n", "D12n", "D21", "D22"):
-                v = self._param(p, name)
-                slot += [v, np.zeros_like(v)]
-            self._static_inf.set_data(self._param(p, "scale")[-nk:], np.concatenate(slot))
+        self._solvers.refresh()       # between solves: switch to a finished compile
+        args = {"x0": np.asarray(x0, dtype=float), "p": p, "lbx": self.lbx, "ubx": self.ubx,
+                "lbg": self.lbg, "ubg": self.ubg}
         solver = self.solver
         if lam_g0 is not None:
             args["lam_g0"] = lam_g0
@@ -1202,8 +889,96 @@ class FixedOrderNLP:
                 np.asarray(r["lam_g"]).ravel(), float(r["f"]), stats)
 
 
+#: the modal normalization is used when the real eigenvector basis is better conditioned
+#: than this (else a Lyapunov solve on the balanced matrix, else the identity)
+MODAL_COND_MAX = 1e10
+
+
+def _normalizing_transform(A0: np.ndarray, beta: float = 0.0) -> tuple:
+    """(T, T^-1) such that T A0 T^-1 has a negative definite symmetric part (P~ = I).
+
+    The closed loop is split into its real modal blocks (eigenvectors, columns of
+    unit norm), and each 1 x 1 or 2 x 2 block is normalized by its own Lyapunov
+    solution: every mode gets the certificate I, whatever its decay rate (the paper's
+    loops have poles from 7e-5 to 800 rad/s scaled, where a single Lyapunov solve
+    with Q = I has a condition number of 1e16). A near-defective loop (eigenvector
+    basis worse conditioned than MODAL_COND_MAX) uses one Lyapunov solve instead.
+    With ``beta`` > 0 the blocks are normalized for the rotated matrix
+    e^(j beta) A0 (its real part). Returns the identity when A0 is not stable.
+    """
+    N = A0.shape[0]
+    eye = np.eye(N)
+    if N == 0:
+        return eye, eye
+    with np.errstate(all="ignore"):
+        lam, V = np.linalg.eig(A0)
+    if not (np.all(np.isfinite(lam)) and lam.real.max() < 0):
+        return eye, eye
+    cols, blocks, used = [], [], np.zeros(N, dtype=bool)
+    scale = max(1.0, float(np.abs(lam).max()))
+    for i in np.argsort(-np.abs(lam.imag)):
+        if used[i]:
+            continue
+        used[i] = True
+        if abs(lam[i].imag) > 1e-12 * scale:
+            j = min((j for j in range(N) if not used[j]), key=lambda j: abs(lam[j] - lam[i].conj()),
+                    default=None)
+            if j is not None:
+                used[j] = True
+            v = V[:, i]
+            cols += [v.real / np.linalg.norm(v.real), v.imag / np.linalg.norm(v.imag)]
+            blocks.append(2)
+        else:
+            v = V[:, i].real
+            cols.append(v / np.linalg.norm(v))
+            blocks.append(1)
+    TV = np.column_stack(cols)
+    if np.linalg.cond(TV) <= MODAL_COND_MAX:
+        TVi = np.linalg.inv(TV)
+        L = TVi @ A0 @ TV
+        R = np.zeros((N, N))
+        o = 0
+        for b in blocks:
+            Bb = L[o:o + b, o:o + b]
+            if beta:
+                Bb = math.cos(beta) * Bb   # the real part of e^(j beta) Bb's symmetric part
+            try:
+                Pb = sl.solve_continuous_lyapunov(Bb.T, -np.eye(b))
+                R[o:o + b, o:o + b] = sl.cholesky(0.5 * (Pb + Pb.T), lower=False)
+            except (np.linalg.LinAlgError, ValueError):
+                return eye, eye
+            o += b
+        T = R @ TVi
+        Ti = TV @ sl.solve_triangular(R, np.eye(N), lower=False) if _is_upper(R) else \
+            np.linalg.inv(T)
+    else:
+        try:
+            P0 = sl.solve_continuous_lyapunov(A0.T, -eye)
+            T = sl.cholesky(0.5 * (P0 + P0.T), lower=False)
+            Ti = sl.solve_triangular(T, eye, lower=False)
+        except (np.linalg.LinAlgError, ValueError):
+            return eye, eye
+    At = T @ A0 @ Ti
+    if not (np.all(np.isfinite(At)) and np.linalg.eigvalsh(-(At + At.T)).min() > 0):
+        return eye, eye
+    return T, Ti
+
+
+def _is_upper(R: np.ndarray) -> bool:
+    return bool(np.allclose(R, np.triu(R)))
+
+
+def _closed_loop(G11, G12, G21, G22, K) -> np.ndarray:
+    """T = G11 + G12 K (I - G22 K)^-1 G21 for stacked arrays (numpy)."""
+    ny = G22.shape[1]
+    with np.errstate(all="ignore"):
+        M = np.eye(ny)[None] - G22 @ K
+        return G11 + G12 @ K @ np.linalg.solve(M, G21)
+
+
 def uses_sigma_rows(m1: int, p1: int) -> bool:
-    """True when the performance rows of an (m1 inputs, p1 outputs) channel use sigma_max."""
+    """True when the performance rows of an (m1 inputs, p1 outputs) channel are sampled
+    directions (min(m1, p1) > MINORS_MAX_M) rather than principal minors."""
     return min(m1, p1) > MINORS_MAX_M
 
 
