@@ -60,6 +60,11 @@ class Design:
         For a requirement-based design (``synthesize(..., objective=...,
         constraints=...)``): each requirement re-checked by its independent
         exact computation (name, value, bound, met); the objective first.
+    dsp : Sampled or None
+        The DSP chain the design was made for (``synthesize(..., dsp=...)``), as
+        ``Sampled.for_design()``: the controller is the continuous Tustin prototype of
+        the DSP's K_d, and :func:`hinf_casadi.implement` applies this chain. ``None``:
+        a continuous-time design.
     """
 
     controller: ct.StateSpace
@@ -78,6 +83,7 @@ class Design:
     settings: dict = field(default_factory=dict)
     warnings: tuple = ()
     requirements: tuple = ()
+    dsp: object = None
 
     def __post_init__(self):
         # name the controller's signals after the plant's measurements and controls

@@ -119,6 +119,22 @@ def _add_design(sub, common):
                    help="require every controller pole below HZ (e.g. for a DSP)")
     g.add_argument("--strictly-proper", action="store_true",
                    help="require D_K = 0 (no feed-through)")
+    g.add_argument("--structure-damping", type=float, metavar="NS/M",
+                   help="passivity floor: the structure brings NS/M of driving-point damping "
+                        "(above --damping-above), the deficit the design may have there")
+    g.add_argument("--damping-above", type=float, metavar="HZ",
+                   help="where --structure-damping applies (default: every frequency; below "
+                        "it Re Z_a >= -0.5 N s/m)")
+    g = p.add_argument_group("design for the implementation (see hinf_casadi.Sampled)")
+    g.add_argument("--dsp", dest="dsp_enabled", action="store_true",
+                   help="design for the DSP chain ([dsp] of the TOML file, these flags)")
+    g.add_argument("--fs", type=float, metavar="HZ", help="DSP sample rate (default 10000)")
+    g.add_argument("--delay-samples", type=int, metavar="N",
+                   help="computation delay in samples (default 1)")
+    g.add_argument("--antialias-order", type=int, metavar="N",
+                   help="Butterworth order (default 4; 0: no filter)")
+    g.add_argument("--antialias-cutoff", type=float, metavar="HZ",
+                   help="Butterworth cutoff (default fs/4)")
     g = p.add_argument_group("output")
     g.add_argument("--out", metavar="DIR", help="output directory (default ./out)")
     g.add_argument("--name", help="file name stem (default <plant>_<full|orderK>)")

@@ -312,15 +312,21 @@ def cmd_design(args, ctx):
         reqs["objective"] = inp.objective
     if inp.constraints:
         reqs["constraints"] = list(inp.constraints)
+    if inp.dsp is not None:
+        reqs["dsp"] = inp.dsp
     design = synthesis.synthesize(plant, order=inp.order, method=inp.method, seed=inp.seed,
                                   **reqs, **inp.options)
     check = cfg["check"]["enabled"]
     report = None
-    if inp.uncertainty is not None and check and design.success:
+    if inp.uncertainty is not None and check and design.success and inp.dsp is None:
         report = run_robustness(design, inp.uncertainty, cfg["check"]["grid"], ctx)
     save_design(target, design, robustness=report, overwrite=overwrite)
 
     lines = design_lines(design, ctx)
+    if inp.dsp is not None:
+        lines.append(f"  designed for the implementation: {inp.dsp.describe()}; the "
+                     "continuous loop's robustness is not the implemented one's: "
+                     f"'{PROG} implement FILE' certifies it on the chain")
     if report is not None:
         lines.append("  robustness over the actuator box (eq 10): " + one_line(report.summary()))
     elif inp.uncertainty is None:

@@ -15,8 +15,16 @@ Section 3.2)::
     [synthesis]          order ("full" or an integer), method, seed, options (table)
     [requirements]       objective ("hinf" or "added-damping"), band_hz ([f1, f2], Hz),
                          robust_stability, passivity (margins, or false), min_added_damping
-                         (N s/m, or false), max_pole_hz (Hz, or false), strictly_proper
+                         (N s/m, or false), max_pole_hz (Hz, or false), strictly_proper,
+                         structure_damping (N s/m the structure brings: the passivity
+                         floor, 0 = none), damping_above_hz (Hz where it applies, or
+                         false: every frequency)
                          (fixed order only; see hinf_casadi.synthesize)
+    [dsp]                enabled (design for the implementation), fs (Hz),
+                         delay_samples, antialias_order (0: no filter),
+                         antialias_cutoff_hz (Hz, or false: fs/4), filter_position
+                         ("input" or "output"), prewarp_hz (Hz, or false);
+                         see hinf_casadi.Sampled
     [check]              enabled, grid ([NK, NC])
     [output]             out, name, overwrite
 
@@ -36,7 +44,7 @@ from .. import _validate as v
 from ..exceptions import ParameterError
 
 __all__ = ["UsageError", "DesignConfig", "DesignInputs", "paper_defaults", "resolve",
-           "build_inputs", "FLAGS"]
+           "build_inputs", "dsp_chain", "FLAGS"]
 
 
 class UsageError(Exception):
@@ -65,6 +73,12 @@ FLAGS = {
     "passivity": ("requirements", "passivity", "--passivity"),
     "min_added_damping": ("requirements", "min_added_damping", "--min-added-damping"),
     "max_pole_hz": ("requirements", "max_pole_hz", "--max-pole-hz"),
+    "structure_damping": ("requirements", "structure_damping", "--structure-damping"),
+    "damping_above": ("requirements", "damping_above_hz", "--damping-above"),
+    "fs": ("dsp", "fs", "--fs"),
+    "delay_samples": ("dsp", "delay_samples", "--delay-samples"),
+    "antialias_order": ("dsp", "antialias_order", "--antialias-order"),
+    "antialias_cutoff": ("dsp", "antialias_cutoff_hz", "--antialias-cutoff"),
     "out": ("output", "out", "--out"),
     "name": ("output", "name", "--name"),
 }
@@ -75,6 +89,7 @@ SWITCHES = {
     "no_check": ("check", "enabled", False, "--no-check"),
     "overwrite": ("output", "overwrite", True, "--overwrite"),
     "strictly_proper": ("requirements", "strictly_proper", True, "--strictly-proper"),
+    "dsp_enabled": ("dsp", "enabled", True, "--dsp"),
 }
 
 #: values of requirements.objective
@@ -115,7 +130,11 @@ def paper_defaults() -> dict:
         "requirements": {"objective": "hinf", "band_hz": [100.0, 1000.0],
                          "robust_stability": False, "passivity": False,
                          "min_added_damping": False, "max_pole_hz": False,
-                         "strictly_proper": False},
+                         "strictly_proper": False, "structure_damping": 0.0,
+                         "damping_above_hz": False},
+        "dsp": {"enabled": False, "fs": 10000.0, "delay_samples": 1, "antialias_order": 4,
+                "antialias_cutoff_hz": False, "filter_position": "input",
+                "prewarp_hz": False},
         "check": {"enabled": True, "grid": [41, 41]},
         "output": {"out": "out", "name": "", "overwrite": False},
     }
@@ -273,6 +292,7 @@ def _check_types(cfg: DesignConfig) -> None:
         if not (math.isfinite(x) and 0 <= x < 1):
             raise cfg.error("uncertainty", key, f"a fraction of {of} in [0, 1) (0.5 = +-50 %)")
     _check_requirements(cfg)
+    _check_dsp(cfg)
     for section, key in (("uncertainty", "enabled"), ("check", "enabled"),
                          ("output", "overwrite"), ("requirements", "strictly_proper")):
         expect(section, key, bool, "true or false")
@@ -302,7 +322,12 @@ def _check_requirements(cfg: DesignConfig) -> None:
             or not all(isinstance(f, (int, float)) and not isinstance(f, bool) for f in band)
             or not (math.isfinite(band[1]) and 0 < band[0] < band[1])):
         raise cfg.error("requirements", "band_hz", "two frequencies 0 < f1 < f2 in Hz")
+    sd = req["structure_damping"]
+    if isinstance(sd, bool) or not isinstance(sd, (int, float)) or not math.isfinite(sd) \
+            or sd < 0:
+        raise cfg.error("requirements", "structure_damping", "a damping >= 0 in N s/m")
     for key, allowed in (("robust_stability", "a margin > 0 (1 = the whole box) or false"),
+                         ("damping_above_hz", "a frequency > 0 in Hz, or false"),
                          ("passivity", "a margin > 0 (1 = the whole box) or false"),
                          ("min_added_damping", "a damping in N s/m, or false"),
                          ("max_pole_hz", "a frequency > 0 in Hz, or false")):
@@ -338,8 +363,12 @@ def requirement_objects(cfg: DesignConfig) -> tuple[object, list]:
     constraints = []
     if req["robust_stability"] is not False:
         constraints.append(rq.RobustStability(margin=float(req["robust_stability"])))
+    above = None if req["damping_above_hz"] is False else float(req["damping_above_hz"])
     if req["passivity"] is not False:
-        constraints.append(rq.Passivity(margin=float(req["passivity"])))
+        constraints.append(rq.Passivity(margin=float(req["passivity"]),
+                                        structure_damping_ns_per_m=float(
+                                            req["structure_damping"]),
+                                        above_hz=above))
     if least is not None:
         constraints.append(rq.AddedDamping(band, at_least=least))
     if req["max_pole_hz"] is not False:
@@ -347,6 +376,61 @@ def requirement_objects(cfg: DesignConfig) -> tuple[object, list]:
     if req["strictly_proper"]:
         constraints.append(rq.StrictlyProper())
     return objective, constraints
+
+
+def _check_dsp(cfg: DesignConfig) -> None:
+    d = cfg["dsp"]
+    if not isinstance(d["enabled"], bool):
+        raise cfg.error("dsp", "enabled", "true or false")
+    for key, allowed, low in (("fs", "a sample rate > 0 in Hz", 0.0),
+                              ("antialias_cutoff_hz", "a cutoff > 0 in Hz, or false", 0.0),
+                              ("prewarp_hz", "a frequency > 0 in Hz, or false", 0.0)):
+        val = d[key]
+        if val is False and key != "fs":
+            continue
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) \
+                or val <= low:
+            raise cfg.error("dsp", key, allowed)
+    for key, lo in (("delay_samples", 0), ("antialias_order", 0)):
+        val = d[key]
+        if isinstance(val, bool) or not isinstance(val, int) or val < lo:
+            raise cfg.error("dsp", key, f"an integer >= {lo}")
+    if d["filter_position"] not in ("input", "output"):
+        raise cfg.error("dsp", "filter_position", "'input' (before the ADC) or 'output' "
+                        "(after the DAC)")
+
+
+def dsp_chain(cfg: DesignConfig):
+    """The :class:`~hinf_casadi.Sampled` chain of ``[dsp]`` (None when not enabled).
+
+    Parameters
+    ----------
+    cfg : DesignConfig
+
+    Returns
+    -------
+    Sampled or None
+
+    Raises
+    ------
+    UsageError
+        A value the chain rejects (e.g. a cutoff at or above fs/2), naming the key.
+    """
+    from ..sampling import Butterworth, Sampled
+
+    d = cfg["dsp"]
+    if not d["enabled"]:
+        return None
+    filt = None
+    if d["antialias_order"] > 0:
+        fc = d["antialias_cutoff_hz"]
+        filt = Butterworth(d["antialias_order"], cutoff_hz=None if fc is False else float(fc))
+    try:
+        return Sampled(float(d["fs"]), d["delay_samples"], antialias=filt,
+                       filter_position=d["filter_position"],
+                       prewarp_hz=None if d["prewarp_hz"] is False else float(d["prewarp_hz"]))
+    except ParameterError as exc:
+        raise UsageError(f"[dsp] ({cfg.describe('dsp', 'fs')}): {exc}") from None
 
 
 def _asked(cfg: DesignConfig) -> str | None:
@@ -381,6 +465,8 @@ class DesignInputs:
     objective : Requirement or None
         ``None``: the paper's H-infinity objective.
     constraints : tuple of Requirement
+    dsp : Sampled or None
+        The chain to design for (``[dsp] enabled = true``).
     """
 
     actuator: object
@@ -393,6 +479,7 @@ class DesignInputs:
     options: dict
     objective: object = None
     constraints: tuple = ()
+    dsp: object = None
 
 
 def _order(cfg: DesignConfig, nstates: int) -> int | None:
@@ -459,5 +546,10 @@ def build_inputs(cfg: DesignConfig) -> DesignInputs:
         raise UsageError(f"{asked}; allowed only with an integer --order (requirements are "
                          "solved by the fixed-order NLP)")
     objective, constraints = requirement_objects(cfg)
+    chain = dsp_chain(cfg)
+    if chain is not None and order is None:
+        raise UsageError(f"{cfg.describe('dsp', 'enabled')}; allowed only with an integer "
+                         "--order (a design for the implementation is a fixed-order NLP)")
     return DesignInputs(act, vs, unc, plant, order, method, cfg["synthesis"]["seed"],
-                        dict(cfg["synthesis"]["options"]), objective, tuple(constraints))
+                        dict(cfg["synthesis"]["options"]), objective, tuple(constraints),
+                        chain)

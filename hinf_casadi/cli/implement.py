@@ -59,23 +59,25 @@ def add_parser(subparsers, parents=()):
         "(ADC, delay, discrete K, ZOH, analog low-pass) over the actuator box of eq (10), "
         "report the losses against continuous time and export the coefficients.")
     p.add_argument("file", help="design file (.h5)")
-    p.add_argument("--fs", type=float, default=10000.0, metavar="HZ",
-                   help="sample rate in Hz (default 10000)")
-    p.add_argument("--delay", type=int, default=1, metavar="N",
-                   help="samples between the ADC sample and the DAC update (default 1)")
-    p.add_argument("--lpf", default="4,fs/4", metavar="ORDER,CUTOFF",
+    p.add_argument("--fs", type=float, default=None, metavar="HZ",
+                   help="sample rate in Hz (default: the design's chain, else 10000)")
+    p.add_argument("--delay", type=int, default=None, metavar="N",
+                   help="samples between the ADC sample and the DAC update (default: the "
+                   "design's chain, else 1)")
+    p.add_argument("--lpf", default=None, metavar="ORDER,CUTOFF",
                    help="analog Butterworth: order and cutoff in Hz or as fs/N, or 'none' "
-                   "(default 4,fs/4)")
-    p.add_argument("--method", choices=METHODS, default="tustin",
-                   help="discretization (default tustin)")
+                   "(default: the design's chain, else 4,fs/4)")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="discretization (default: the design's chain, else tustin)")
     p.add_argument("--prewarp", type=float, metavar="HZ", help="Tustin prewarping frequency")
     p.add_argument("--sdof", action="store_true",
                    help="certify on the paper's SDOF object (Section 4.1) instead of the "
                    "design model")
     p.add_argument("--quantize", action="append", choices=("q15", "q31"),
                    help="also report fixed-point coefficients (repeatable)")
-    p.add_argument("--fast-modes", choices=FAST_MODE_POLICIES, default="residualize",
-                   help="controller poles above fs/2 (default residualize)")
+    p.add_argument("--fast-modes", choices=FAST_MODE_POLICIES, default=None,
+                   help="controller poles above fs/2 (default: the design's chain, else "
+                   "residualize)")
     p.add_argument("--no-simulate", action="store_true",
                    help="skip the time-simulation cross-check at the nine box points")
     p.add_argument("--header", metavar="FILE.h", help="write the C header")
@@ -170,11 +172,25 @@ def cmd_implement(args, ctx=None):
     arch = load_archive(args.file)
     d = arch.design
     unc, source = _box(d.plant)
-    filt = parse_lpf(args.lpf)
+    chain = getattr(d, "dsp", None)
+    if chain is None or args.sweep:
+        # no chain stored (or a sweep over fs): the flags' documented defaults
+        args.fs = 10000.0 if args.fs is None else args.fs
+        args.delay = 1 if args.delay is None else args.delay
+        args.lpf = "4,fs/4" if args.lpf is None else args.lpf
+        args.method = "tustin" if args.method is None else args.method
+        args.fast_modes = "residualize" if args.fast_modes is None else args.fast_modes
     structure = SDOFStructure.paper() if args.sdof else None
-    common = dict(delay_samples=args.delay, antialias=filt, structure=structure,
-                  actuator=d.plant.actuator, uncertainty=unc, vs=d.plant.vs,
-                  method=args.method, fast_modes=args.fast_modes)
+    # only the flags given override the design's chain (implement() warns about each)
+    chain_args = {k: val for k, val in (("delay_samples", args.delay), ("method", args.method),
+                                        ("fast_modes", args.fast_modes)) if val is not None}
+    if args.lpf is not None:
+        chain_args["antialias"] = parse_lpf(args.lpf)
+    if args.delay is None:
+        args.delay = chain.delay_samples
+    filt = chain_args.get("antialias", chain.antialias if chain is not None else None)
+    common = dict(structure=structure, actuator=d.plant.actuator, uncertainty=unc,
+                  vs=d.plant.vs, **chain_args)
     if args.sweep:
         if not (args.fs_min > 0 and args.fs_max > args.fs_min):
             raise ParameterError(f"--fs-min {args.fs_min:g} --fs-max {args.fs_max:g}; allowed: "
@@ -203,7 +219,9 @@ def cmd_implement(args, ctx=None):
                    "lowest_fs_hz": sw.lowest_fs_hz, "files": files}
         return (0 if math.isfinite(sw.lowest_fs_hz) else 1), to_json(payload), text
 
-    impl = implement(d, args.fs, prewarp_hz=args.prewarp, quantize=args.quantize,
+    if args.prewarp is not None:
+        common["prewarp_hz"] = args.prewarp
+    impl = implement(d, args.fs, quantize=args.quantize,
                      simulate=not args.no_simulate, **common)
     from ..robust.passivity import passivity
 

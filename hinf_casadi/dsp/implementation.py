@@ -641,10 +641,53 @@ def _pole_radius(sos: np.ndarray) -> float:
 # --------------------------------------------------------------------------- implement
 
 
-def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=None,
-              delay_samples: int = 1, antialias=_DEFAULT, filter_position: str = "input",
+#: implement()'s chain arguments and their defaults (a design's chain replaces the defaults)
+_CHAIN_DEFAULTS = {"method": "tustin", "prewarp_hz": None, "delay_samples": 1,
+                   "antialias": DEFAULT_ANTIALIAS, "filter_position": "input",
+                   "fast_modes": "residualize"}
+
+
+def _chain_arguments(design_or_controller, fs, given: dict) -> tuple:
+    """(fs, chain arguments, notes): the design's chain (``Design.dsp``) where an argument
+    is not given, the given ones overriding it (each override noted), the defaults where
+    there is no chain."""
+    chain = getattr(design_or_controller, "dsp", None)
+    notes = []
+    if chain is None:
+        if fs is None:
+            raise ParameterError("fs = None; allowed: a sample rate in Hz (> 0), or a Design "
+                                 "made for a chain (synthesize(..., dsp=hc.Sampled(...)))")
+        return fs, {k: (_CHAIN_DEFAULTS[k] if v is _DEFAULT else v) for k, v in given.items()},\
+            notes
+    stored = {"method": chain.method, "prewarp_hz": chain.prewarp_hz,
+              "delay_samples": chain.delay_samples, "antialias": chain.antialias,
+              "filter_position": chain.filter_position, "fast_modes": chain.fast_modes}
+    out = {}
+    if fs is not None and float(fs) != chain.fs:
+        notes.append(f"fs = {fs!r} Hz overrides the design's chain (fs = {chain.fs:g} Hz): "
+                     "the design's rows were evaluated on its own chain")
+    fs = chain.fs if fs is None else fs
+    for k, val in given.items():
+        if val is _DEFAULT:
+            out[k] = stored[k]
+        else:
+            out[k] = val
+            same = val.resolve(fs) == stored[k] if isinstance(val, Butterworth) and \
+                stored[k] is not None else val == stored[k]
+            if not same:
+                notes.append(f"{k} = {val!r} overrides the design's chain ({k} = "
+                             f"{stored[k]!r}): the design's rows were evaluated on its own "
+                             "chain")
+    if chain.sensor is not None:
+        notes.append(f"the design's chain has a sensor filter ({chain.sensor.describe()}), "
+                     "which the sampled loop of implement() does not model")
+    return fs, out, notes
+
+
+def implement(design_or_controller, fs=None, *, method=_DEFAULT, prewarp_hz=_DEFAULT,
+              delay_samples=_DEFAULT, antialias=_DEFAULT, filter_position=_DEFAULT,
               structure=None, actuator=None, uncertainty=None, vs=None,
-              fast_modes: str = "residualize", quantize=None, band=CONTROL_BAND_HZ,
+              fast_modes=_DEFAULT, quantize=None, band=CONTROL_BAND_HZ,
               reduction_structure=None, simulate: bool = True, n_rays: int = cert.N_RAYS,
               seed: int = 0) -> Implementation:
     """Discretize a controller for a DSP at ``fs`` and certify the sampled loop.
@@ -653,9 +696,14 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
     ----------
     design_or_controller : Design, control.StateSpace or control.TransferFunction
         Continuous-time SISO controller u [N] = K y [m/s^2] (positive feedback). A
-        Design also supplies ``actuator``, ``uncertainty`` and ``vs``.
-    fs : float
-        Sample rate in Hz (> 0).
+        Design also supplies ``actuator``, ``uncertainty`` and ``vs``, and a Design
+        made for a chain (``synthesize(..., dsp=hc.Sampled(...))``, ``Design.dsp``)
+        supplies every chain argument below that is not given (``fs``, ``method``,
+        ``prewarp_hz``, ``delay_samples``, ``antialias``, ``filter_position``,
+        ``fast_modes``); a given one that differs from the design's chain overrides it
+        with a HinfCasadiWarning.
+    fs : float, optional
+        Sample rate in Hz (> 0); optional only for a Design that carries a chain.
     method : {"tustin", "zoh", "foh"}
         Discretization of the controller (default Tustin).
     prewarp_hz : float, optional
@@ -728,6 +776,16 @@ def implement(design_or_controller, fs, *, method: str = "tustin", prewarp_hz=No
     >>> impl.controller.dt, impl.sos.shape, impl.certified
     (0.0001, (1, 6), True)
     """
+    fs, chain, chain_notes = _chain_arguments(
+        design_or_controller, fs,
+        {"method": method, "prewarp_hz": prewarp_hz, "delay_samples": delay_samples,
+         "antialias": antialias, "filter_position": filter_position, "fast_modes": fast_modes})
+    for note in chain_notes:
+        warn(note)
+    method, prewarp_hz, delay_samples = chain["method"], chain["prewarp_hz"], \
+        chain["delay_samples"]
+    antialias, filter_position, fast_modes = chain["antialias"], chain["filter_position"], \
+        chain["fast_modes"]
     impl, notes = _implement(design_or_controller, fs, method=method, prewarp_hz=prewarp_hz,
                              delay_samples=delay_samples, antialias=antialias,
                              filter_position=filter_position, structure=structure,

@@ -128,7 +128,8 @@ def full_order_synthesis(plant, method: str = "auto", **options) -> Design:
 
 
 def synthesize(plant, order=None, method: str = "auto", seed: int | None = 0, *,
-               objective=None, constraints=(), nmeas=None, ncon=None, **options) -> Design:
+               objective=None, constraints=(), dsp=None, nmeas=None, ncon=None,
+               **options) -> Design:
     """Synthesize an H-infinity controller u = K y' for a generalized plant (Fig. 4(b)).
 
     Minimizes ||F_l(G, K)||_inf, the norm from [w_e, w] to [z_e, z_1, z_2] of
@@ -156,6 +157,18 @@ def synthesize(plant, order=None, method: str = "auto", seed: int | None = 0, *,
         ``[hc.RobustStability(margin=1.0)]``; see :mod:`hinf_casadi.synthesis.requirements`.
         Each is re-checked exactly after the solve (``Design.requirements``); a
         missed one raises SynthesisError.
+    dsp : Sampled, optional
+        Design for the implementation on this DSP chain (fixed order only):
+        AddedDamping and Passivity are evaluated on the implemented loop, whose
+        controller is K_eff(j w) = K_d(e^{j w T}) x ZOH x delay x filters (fundamental
+        harmonic). The NLP optimizes the continuous Tustin prototype K with rows
+        K(j warp(f)) x multiplier(f), exactly K_d times the chain
+        (:mod:`hinf_casadi.synthesis.implemented`); the chain is stored as
+        ``dsp.for_design()`` (Tustin, ``fast_modes="keep"``: every pole of K is part of
+        K_d) in ``Design.dsp``, which :func:`hinf_casadi.implement` applies. Allowed
+        with it: objectives AddedDamping and Passivity; constraints Passivity,
+        AddedDamping, MaxPoleFrequency, StrictlyProper (Hinf and RobustStability
+        describe the continuous loop and raise ParameterError).
     nmeas, ncon : int, optional
         Partition of a plain StateSpace plant.
     **options
@@ -189,6 +202,11 @@ def synthesize(plant, order=None, method: str = "auto", seed: int | None = 0, *,
     (13927, 'riccati', 8)
     """
     plant = as_plant(plant, nmeas, ncon)
+    if dsp is not None:
+        if order is None:
+            raise ParameterError("dsp = a chain needs a fixed order (order = an integer); "
+                                 "allowed: dsp=None at full order")
+        objective, constraints, dsp = _on_chain(dsp, objective, constraints)
     if order is None:
         if objective is not None or tuple(constraints):
             raise ParameterError("objective/constraints need a fixed order (order = an "
@@ -200,5 +218,52 @@ def synthesize(plant, order=None, method: str = "auto", seed: int | None = 0, *,
     if method not in ("auto", "casadi"):
         raise ParameterError(f"method = {method!r}; allowed with an integer order: 'auto' or "
                              "'casadi' (the fixed-order NLP)")
-    return fixed_order_synthesis(plant, order, seed=seed, objective=objective,
-                                 constraints=constraints, **options)
+    if dsp is None:
+        return fixed_order_synthesis(plant, order, seed=seed, objective=objective,
+                                     constraints=constraints, **options)
+    from ..exceptions import SynthesisError
+
+    try:
+        d = fixed_order_synthesis(plant, order, seed=seed, objective=objective,
+                                  constraints=constraints, **options)
+    except SynthesisError as exc:
+        if getattr(exc, "best", None) is not None:
+            exc.best = dataclasses.replace(exc.best, dsp=dsp)
+        raise
+    return dataclasses.replace(d, dsp=dsp)
+
+
+def _on_chain(dsp, objective, constraints) -> tuple:
+    """The requirements bound to the chain ``dsp.for_design()``: (objective, constraints, chain).
+
+    AddedDamping and Passivity get the chain (a requirement given its own chain must
+    agree); any other objective, and Hinf or RobustStability constraints, raise.
+    """
+    from ..sampling import Sampled
+
+    if not isinstance(dsp, Sampled):
+        raise ParameterError(f"dsp is a {type(dsp).__name__}; allowed: hc.Sampled(...) or None")
+    chain = dsp.for_design()
+    if isinstance(constraints, Requirement):
+        constraints = [constraints]
+    try:
+        constraints = tuple(constraints)
+    except TypeError:
+        raise ParameterError(f"constraints = {constraints!r}; allowed: a sequence of "
+                             "requirement objects") from None
+
+    def bind(req, role):
+        if isinstance(req, (AddedDamping, Passivity)):
+            if req.dsp is not None and req.dsp != chain:
+                raise ParameterError(f"{req.name} has its own chain, unlike dsp = "
+                                     f"{chain.describe()}; allowed: the same chain or none")
+            return dataclasses.replace(req, dsp=chain)
+        if role == "objective" or isinstance(req, (Hinf, RobustStability)):
+            name = "Hinf() (the default)" if req is None else req.name
+            raise ParameterError(
+                f"{role} {name} with dsp: it describes the continuous loop, not the "
+                "implemented one; allowed with dsp: objective AddedDamping or Passivity, "
+                "constraints Passivity, AddedDamping, MaxPoleFrequency, StrictlyProper")
+        return req
+
+    return bind(objective, "objective"), tuple(bind(c, "constraint") for c in constraints), chain

@@ -293,35 +293,114 @@ class RobustStability(_BoxRequirement):
         return rep.margin, f"robustness(): {rep.margin_method}, on the {rep.model}"
 
 
+def _chain(dsp, who: str):
+    """Validate a requirement's DSP chain (a Sampled with Tustin; stored as for_design())."""
+    if dsp is None:
+        return None
+    from ..sampling import Sampled
+
+    if not isinstance(dsp, Sampled):
+        raise ParameterError(f"{who} dsp is a {type(dsp).__name__}; allowed: hc.Sampled(...) "
+                             "or None")
+    return dsp.for_design()
+
+
+def _on_chain(dsp) -> str:
+    return "" if dsp is None else f", on the implemented loop at fs = {dsp.fs:g} Hz"
+
+
 @dataclass(frozen=True)
 class Passivity(_BoxRequirement):
-    """Exact passivity margin beta*: beta* >= 1 means stable on every passive structure.
+    """Passivity margin: beta* >= 1 means stable on every passive structure.
+
+    Without a floor and a chain it is the exact beta* of :func:`hinf_casadi.passivity`
+    (Re Z_a >= 0 at every frequency and D_K >= 0). With ``structure_damping_ns_per_m``
+    > 0 or a DSP chain (``dsp``, set by ``hc.synthesize(..., dsp=...)``) it is the
+    *floor* margin beta*_s: the largest box scaling at which, at every frequency,
+
+        Re Z_a,impl(j w) >= -floor(f),   floor(f) = max(allowed(f), 0.5 N s/m),
+
+    allowed(f) = ``structure_damping_ns_per_m`` at f >= ``above_hz`` (at every f when
+    ``above_hz`` is None) and 0 below. 0.5 N s/m is
+    :data:`~hinf_casadi.synthesis.implemented.FLOOR_TOL_NS_PER_M`, the tolerance of "passive"
+    where the structure is assumed to bring no damping. Z_a,impl is the implemented
+    loop's driving-point impedance (fundamental harmonic, K_eff = K_d(e^{j w T}) times
+    the chain; :mod:`hinf_casadi.synthesis.implemented`); without a chain it is Z_a.
+    The claim it supports: stable on every passive structure whose own driving-point
+    damping Re Z_s(j w) is at least allowed(f) (the floor).
 
     Parameters
     ----------
     margin : float
-        As a constraint: beta* >= margin.
+        As a constraint: beta* (or beta*_s) >= margin.
+    structure_damping_ns_per_m : float
+        Driving-point damping (N s/m, >= 0) the structure is assumed to bring at
+        f >= ``above_hz``: the deficit the implementation may have there.
+    above_hz : float or None
+        Where the structure damping is assumed (Hz, > 0); None: at every frequency.
     uncertainty : ActuatorUncertainty, optional
         The box; default the plant's.
+    dsp : Sampled, optional
+        Evaluate on the implemented loop of this chain (set by ``synthesize``'s ``dsp``).
     """
 
     margin: float = 1.0
+    structure_damping_ns_per_m: float = 0.0
+    above_hz: float | None = None
     uncertainty: ActuatorUncertainty | None = None
+    dsp: object = None
     unit = ""
     _bound_field = "margin"
 
     def __post_init__(self):
         object.__setattr__(self, "margin", v.positive("Passivity margin", self.margin))
+        d = v.finite("Passivity structure_damping_ns_per_m", self.structure_damping_ns_per_m)
+        if d < 0:
+            raise ParameterError(f"Passivity structure_damping_ns_per_m = {d!r} N s/m; allowed "
+                                 "range: >= 0")
+        object.__setattr__(self, "structure_damping_ns_per_m", float(d))
+        if self.above_hz is not None:
+            object.__setattr__(self, "above_hz",
+                               v.positive("Passivity above_hz", self.above_hz, "Hz"))
+        object.__setattr__(self, "dsp", _chain(self.dsp, "Passivity"))
+
+    @property
+    def floor(self) -> bool:
+        """Whether the floor margin beta*_s applies (a floor or a chain)."""
+        return self.dsp is not None or self.structure_damping_ns_per_m > 0
 
     @property
     def name(self):
         """Label."""
-        return f"Passivity(margin={self.margin:g})"
+        extra = ""
+        if self.structure_damping_ns_per_m > 0:
+            where = "" if self.above_hz is None else f" above {self.above_hz:g} Hz"
+            extra = f", floor {self.structure_damping_ns_per_m:g} N s/m{where}"
+        return f"Passivity(margin={self.margin:g}{extra}{_on_chain(self.dsp)})"
+
+    def floor_ns_per_m(self, frequency_hz) -> np.ndarray:
+        """floor(f) in N s/m (class docstring)."""
+        from .implemented import floor_ns_per_m
+
+        return floor_ns_per_m(frequency_hz, self.structure_damping_ns_per_m, self.above_hz)
 
     def value(self, controller, plant):
-        """beta* (:func:`hinf_casadi.passivity`)."""
-        rep = passivity(controller, actuator=plant.actuator, uncertainty=self._box_of(plant))
-        return rep.margin, f"passivity(): {rep.method}"
+        """beta* (:func:`hinf_casadi.passivity`), or beta*_s with a floor or a chain."""
+        if not self.floor:
+            rep = passivity(controller, actuator=plant.actuator, uncertainty=self._box_of(plant))
+            return rep.margin, f"passivity(): {rep.method}"
+        from .implemented import floor_margin
+
+        b, _ = floor_margin(controller, plant.actuator, self._box_of(plant), self.dsp,
+                            self.structure_damping_ns_per_m, self.above_hz)
+        if self.dsp is None:
+            D = controller_matrices(controller)[3]
+            if float(D[0, 0]) < -1e-9:
+                b = 0.0        # an active negative mass at s -> infinity
+        what = "implemented impedance (fundamental harmonic)" if self.dsp is not None \
+            else "impedance"
+        return b, (f"floor margin beta*_s: bisection on the box scaling, exact worst case over "
+                   f"the box of the {what} on a dense grid with refined minima")
 
 
 @dataclass(frozen=True)
@@ -336,11 +415,15 @@ class AddedDamping(_BoxRequirement):
         As a constraint: the minimum over the band is >= at_least (N s/m).
     uncertainty : ActuatorUncertainty, optional
         The box; default the plant's.
+    dsp : Sampled, optional
+        Evaluate on the implemented loop of this chain, Re Z_a,impl with
+        K_eff = K_d(e^{j w T}) times the chain (set by ``synthesize``'s ``dsp``).
     """
 
     band_hz: tuple = DAMPING_BAND_HZ
     at_least: float | None = None
     uncertainty: ActuatorUncertainty | None = None
+    dsp: object = None
     unit = "N s/m"
     _bound_field = "at_least"
     objective_keeps_bound = True
@@ -350,13 +433,14 @@ class AddedDamping(_BoxRequirement):
         if self.at_least is not None:
             object.__setattr__(self, "at_least", v.finite("AddedDamping at_least",
                                                           self.at_least))
+        object.__setattr__(self, "dsp", _chain(self.dsp, "AddedDamping"))
 
     @property
     def name(self):
         """Label."""
         f1, f2 = self.band_hz
         b = "" if self.at_least is None else f", at_least={self.at_least:g}"
-        return f"AddedDamping(({f1:g}, {f2:g}) Hz{b})"
+        return f"AddedDamping(({f1:g}, {f2:g}) Hz{b}{_on_chain(self.dsp)})"
 
     def validate(self, plant, role):
         """Needs an actuator, a box, a SISO plant and a band inside eq (9)'s valid band."""
@@ -372,6 +456,13 @@ class AddedDamping(_BoxRequirement):
 
     def value(self, controller, plant):
         """Exact worst case over the box, minimum over the band with refinement."""
+        if self.dsp is not None:
+            from .implemented import band_minima
+
+            val = band_minima(controller, plant.actuator, self._box_of(plant), self.band_hz,
+                              self.dsp)[0][1]
+            return val, ("implemented impedance (fundamental harmonic): closed-form minimum over "
+                         "the box boundary, refined minimum over the band")
         val, _ = _band_minimum(controller, plant.actuator, self._box_of(plant), *self.band_hz)
         return val, "closed-form minimum over the box boundary, refined minimum over the band"
 

@@ -39,6 +39,15 @@ function of theta:
   rows are smooth in (theta, phi); the frequencies are refined where the exact
   margin of :func:`hinf_casadi.robustness` finds the crossing.
 
+**Designs for a DSP chain, and passivity floors** (:mod:`hinf_casadi.synthesis.implemented`):
+with ``GoalSpec.sampled`` the damping rows take K_eff(j w) = K(j warp(f)) multiplier(f)
+in place of K(j w) (each sample carries the scaled prototype frequency and the
+multiplier, :data:`IMPL_DMP_SLOT` numbers), exactly the fundamental harmonic of the
+DSP's K_d(e^{j w T}) times the chain; with ``GoalSpec.floor`` the passivity block is
+one row per (frequency, box point) sample, (Re Z_a,impl(j w; beta dk, beta dc) +
+floor(f)) / dref >= 0 (:data:`FLOOR_SLOT` numbers), refined where the exact worst
+case lies, as the damping rows.
+
 K in the NLP is the scaled controller K~; the original one is
 K(j w) = g K~(j w / w0) with g = S_u / S_y (:class:`~hinf_casadi.PlantScaling`).
 """
@@ -51,7 +60,9 @@ import casadi as ca
 
 from .params import _unpack, freq_response, realization
 
-__all__ = ["GoalSpec", "ACT_FIELDS", "CORNERS", "EPS_K", "RS_SLOT", "WELL_POSED", "passivity_rows",
+__all__ = ["GoalSpec", "FLOOR_SLOT", "IMPL_DMP_SLOT", "floor_row", "impl_damping_row",
+           "sampled_goal_functions",
+           "ACT_FIELDS", "CORNERS", "EPS_K", "RS_SLOT", "WELL_POSED", "passivity_rows",
            "limit_rows", "damping_row", "robust_rows", "controller_stability_rows",
            "feedthrough_row"]
 
@@ -65,6 +76,12 @@ EPS_K = 1e-6
 RS_SLOT = 7
 #: lower bound of 1 - D22 D_K (scaled units) in requirement designs: a well-posed loop
 WELL_POSED = 0.1
+#: data of one passivity-floor sample: scaled w, scaled prototype w, Re/Im of the chain's
+#: multiplier, (dk, dc) in units of the beta-scaled box, floor / dref
+FLOOR_SLOT = 7
+#: data of one implemented added-damping pair: scaled w, scaled prototype w, Re/Im of the
+#: multiplier, dk, dc
+IMPL_DMP_SLOT = 6
 
 
 @dataclass(frozen=True)
@@ -92,6 +109,12 @@ class GoalSpec:
     min_damping : float
         Damping ratio demanded of every nominal closed-loop pole (Re p <= -zeta |p|);
         0 keeps the engine's rounding margin only.
+    floor : bool
+        The passivity block is floor rows (:func:`floor_row`, n_pas samples of
+        :data:`FLOOR_SLOT` numbers, no limit rows) instead of the beta corner rows.
+    sampled : bool
+        The damping rows use the implemented K_eff (:func:`impl_damping_row`,
+        :data:`IMPL_DMP_SLOT` numbers per pair).
     """
 
     objective: str = "hinf"
@@ -101,6 +124,18 @@ class GoalSpec:
     n_rs: int = 0
     k_stable: bool = False
     min_damping: float = 0.0
+    floor: bool = False
+    sampled: bool = False
+
+    @property
+    def pas_width(self) -> int:
+        """Parameters per passivity sample."""
+        return FLOOR_SLOT if self.floor else 1
+
+    @property
+    def dmp_width(self) -> int:
+        """Parameters per added-damping pair."""
+        return IMPL_DMP_SLOT if self.sampled else 3
 
     @property
     def default(self) -> bool:
@@ -171,6 +206,61 @@ def damping_row(st, theta, wl, bl, w_scaled, dk, dc, d, act):
     w2 = w * w
     re_z = m0 * w2 * w2 * _L(kre, kim, w, k, c, m0) / ((k - m0 * w2) ** 2 + w2 * c * c)
     return (re_z - d) / act["dref"]
+
+
+def _impl_re_z(st, theta, wl, bl, slot, k, c, act):
+    """Re Z_a(j w) with K_eff = K(j w_proto) M (slot: w~, w~_proto, Re M, Im M, ...)."""
+    kr, ki = _k_orig(st, theta, wl, bl, slot[1], act)
+    er, ei = kr * slot[2] - ki * slot[3], kr * slot[3] + ki * slot[2]
+    w = act["w0"] * slot[0]
+    m0 = act["m0"]
+    w2 = w * w
+    return m0 * w2 * w2 * _L(er, ei, w, k, c, m0) / ((k - m0 * w2) ** 2 + w2 * c * c)
+
+
+def floor_row(st, theta, wl, bl, slot, beta, act):
+    """(Re Z_a,impl(j w; beta dk, beta dc) + floor) / dref >= 0 at one sample
+    (:data:`FLOOR_SLOT` numbers: w~, w~_proto, Re M, Im M, dk, dc, floor / dref)."""
+    k = act["k0"] + beta * slot[4] * act["ke_pas"]
+    c = act["c0"] + beta * slot[5] * act["ce_pas"]
+    return _impl_re_z(st, theta, wl, bl, slot, k, c, act) / act["dref"] + slot[6]
+
+
+def impl_damping_row(st, theta, wl, bl, slot, d, act):
+    """(Re Z_a,impl(j w; dk, dc) - d) / dref >= 0 at one pair
+    (:data:`IMPL_DMP_SLOT` numbers: w~, w~_proto, Re M, Im M, dk, dc)."""
+    k = act["k0"] + slot[4] * act["ke_dmp"]
+    c = act["c0"] + slot[5] * act["ce_dmp"]
+    return (_impl_re_z(st, theta, wl, bl, slot, k, c, act) - d) / act["dref"]
+
+
+def sampled_goal_functions(goals, st, th, pS, pw, pb, theta, wl, bl, pact, act, beta,
+                           dval) -> dict:
+    """CasADi functions of the floor and implemented-damping blocks (the NLP's hook).
+
+    Same arguments as the plain passivity and damping rows, with a sample vector of
+    :data:`FLOOR_SLOT` / :data:`IMPL_DMP_SLOT` numbers in place of the frequency.
+    """
+    out = {}
+    if goals.floor and goals.n_pas:
+        slot = ca.SX.sym("floor_slot", FLOOR_SLOT)
+        out["pas"] = ca.Function("floor_rows", [th, pS, pw, pb, pact, slot, beta],
+                                 [floor_row(st, theta, wl, bl, slot, beta, act)],
+                                 {"is_diff_in": [True, False, False, False, False, False,
+                                                 True]})
+        if not goals.sampled and not st.strictly_proper:
+            # a continuous floor design keeps D_K >= 0 (no active negative mass at s -> inf);
+            # a sampled one's K_eff vanishes at infinity (ZOH and filters)
+            out["dkpos"] = ca.Function("dk_nonnegative", [th, pS, pw, pb, pact],
+                                       [feedthrough_row(st, theta, wl, bl, act)],
+                                       {"is_diff_in": [True, False, False, False, False]})
+    if goals.sampled and goals.n_dmp:
+        slot = ca.SX.sym("impl_pair", IMPL_DMP_SLOT)
+        out["dmp"] = ca.Function("impl_dmp_row", [th, pS, pw, pb, pact, slot, dval],
+                                 [impl_damping_row(st, theta, wl, bl, slot, dval, act)],
+                                 {"is_diff_in": [True, False, False, False, False, False,
+                                                 True]})
+    return out
 
 
 def robust_rows(st, theta, wl, bl, phi, slot, margin):

@@ -87,6 +87,7 @@ from .goals import (
     limit_rows,
     passivity_rows,
     robust_rows,
+    sampled_goal_functions,
 )
 from .params import (
     SectionStructure,
@@ -351,8 +352,9 @@ class FixedOrderNLP:
                         ("infdir", self.ninf_par), ("center", nt), ("prox", 1),
                         ("Af", N * N), ("Bt", N * r1), ("Ct", r2 * N), ("shift", 1)]
         if rows:
-            self.sizes_p += [("act", len(ACT_FIELDS)), ("pas", goals.n_pas), ("beta_fix", 1),
-                             ("dmp", 3 * goals.n_dmp), ("d_fix", 1), ("tmax", 1),
+            self.sizes_p += [("act", len(ACT_FIELDS)), ("pas", goals.pas_width * goals.n_pas),
+                             ("beta_fix", 1), ("dmp", goals.dmp_width * goals.n_dmp),
+                             ("d_fix", 1), ("tmax", 1),
                              ("rs", goals.n_rs * RS_SLOT), ("rs_margin", 1)]
         self.np = sum(n for _, n in self.sizes_p)
         # ---------------------------------------------------------------- MX problem
@@ -637,8 +639,10 @@ class FixedOrderNLP:
         pact = SX.sym("act", len(ACT_FIELDS))
         act = {name: pact[i] for i, name in enumerate(ACT_FIELDS)}
         beta, dval = SX.sym("beta_box"), SX.sym("d")
-        out = {}
-        if goals.n_pas:
+        # hook: floor rows and the implemented (DSP chain) rows live in goals.py
+        out = sampled_goal_functions(goals, st, th, pS, pw, pb, theta, wl, bl, pact, act, beta,
+                                     dval)
+        if goals.n_pas and not goals.floor:
             w_s = SX.sym("w_pas")
             # beta is the objective's variable when passivity is maximized
             out["pas"] = ca.Function("pas_rows", [th, pS, pw, pb, pact, w_s, beta],
@@ -653,7 +657,7 @@ class FixedOrderNLP:
                 out["dkpos"] = ca.Function("dk_nonnegative", [th, pS, pw, pb, pact],
                                            [feedthrough_row(st, theta, wl, bl, act)],
                                            _diff_opts(5, 1))
-        if goals.n_dmp:
+        if goals.n_dmp and not goals.sampled:
             pd = SX.sym("pair", 3)
             out["dmp"] = ca.Function("dmp_row", [th, pS, pw, pb, pact, pd, dval],
                                      [damping_row(st, theta, wl, bl, pd[0], pd[1], pd[2], dval,
@@ -692,15 +696,16 @@ class FixedOrderNLP:
         d = -xt * dref if goals.objective == "damping" else P["d_fix"][0]
         if "pas" in rows:
             F = rows["pas"].map(goals.n_pas, "serial")
-            blocks.append(("pas", ca.vec(F(*args, ca.reshape(P["pas"], 1, goals.n_pas), beta)),
-                           0.0, np.inf))
-            blocks.append(("lim", rows["lim"](*args, beta), 0.0, np.inf))
+            blocks.append(("pas", ca.vec(F(*args, ca.reshape(P["pas"], goals.pas_width,
+                                                             goals.n_pas), beta)), 0.0, np.inf))
+            if "lim" in rows:
+                blocks.append(("lim", rows["lim"](*args, beta), 0.0, np.inf))
         if "dkpos" in rows:
             blocks.append(("dkpos", rows["dkpos"](*args), 0.0, np.inf))
         if "dmp" in rows:
             F = rows["dmp"].map(goals.n_dmp, "serial")
-            blocks.append(("dmp", ca.vec(F(*args, ca.reshape(P["dmp"], 3, goals.n_dmp), d)),
-                           0.0, np.inf))
+            blocks.append(("dmp", ca.vec(F(*args, ca.reshape(P["dmp"], goals.dmp_width,
+                                                             goals.n_dmp), d)), 0.0, np.inf))
         if "ks" in rows:
             blocks.append(("ks", rows["ks"](xth, P["scale"]), EPS_K, np.inf))
         if "wp" in rows:
@@ -830,9 +835,12 @@ class FixedOrderNLP:
         """
         gs = self.goals
         act = np.asarray(goal.get("act", np.ones(len(ACT_FIELDS))), dtype=float)
-        pas = np.asarray(goal.get("pas", np.ones(gs.n_pas)), dtype=float).reshape(-1)
-        dmp = np.asarray(goal.get("dmp", np.ones((gs.n_dmp, 3))), dtype=float).reshape(-1, 3)
-        if act.size != len(ACT_FIELDS) or pas.size != gs.n_pas or dmp.shape[0] != gs.n_dmp:
+        pas = np.asarray(goal.get("pas", np.ones(gs.n_pas * gs.pas_width)),
+                         dtype=float).reshape(-1)
+        dmp = np.asarray(goal.get("dmp", np.ones((gs.n_dmp, gs.dmp_width))),
+                         dtype=float).reshape(-1, gs.dmp_width)
+        if act.size != len(ACT_FIELDS) or pas.size != gs.n_pas * gs.pas_width \
+                or dmp.shape[0] != gs.n_dmp:
             raise RuntimeError("requirement data do not fit the NLP's blocks "
                                f"(act {act.size}, pas {pas.size}, dmp {dmp.shape[0]})")
         out = [act, pas, np.array([goal.get("beta_fix", 0.0)], dtype=float), dmp.reshape(-1),

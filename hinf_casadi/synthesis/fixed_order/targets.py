@@ -25,6 +25,7 @@ from ...exceptions import ParameterError
 from ...lft import frf
 from ...models import actual_system, vco_state_space
 from ...uncertainty import ActuatorUncertainty
+from ..implemented import FLOOR_TOL_NS_PER_M
 from ..requirements import (
     AddedDamping,
     Hinf,
@@ -48,6 +49,11 @@ __all__ = ["Targets", "RequirementSolver", "split_requirements"]
 
 #: base and refinement sample counts of the passivity frequencies
 N_PAS_BASE, N_PAS_REFINE = 36, 12
+#: passivity-floor frequencies (each with the 4 corners) below and above fs/2 (or the
+#: actuator's modes without a chain), and refinement samples (frequency, box point)
+N_FLOOR_LOW, N_FLOOR_HIGH, N_FLOOR_REFINE = 44, 64, 24
+#: a chain's floor samples reach this multiple of fs (the multiplier decays with the filter)
+FLOOR_FS_MULTIPLE = 6.0
 #: added-damping frequencies in the band (each with the 4 corners), and refinement pairs
 N_DMP_FREQ, N_DMP_REFINE = 10, 16
 #: the NLP demands this much more (relative) than a bound, so that the continuous
@@ -183,6 +189,7 @@ class Targets:
     rs: RobustStability | None = None
     rs_box: ActuatorUncertainty | None = None
     act: np.ndarray = field(default_factory=lambda: np.ones(len(ACT_FIELDS)))
+    dsp: object = None               # the DSP chain of the implemented-loop rows (or None)
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -214,14 +221,29 @@ class Targets:
             t.dmp, t.dmp_box = dmp, dmp.uncertainty or unc
         if rs is not None:
             t.rs, t.rs_box = rs, rs.uncertainty or unc
+        chains = {r.dsp for r in (pas, dmp) if r is not None and r.dsp is not None}
+        if len(chains) > 1:
+            raise ParameterError("Passivity and AddedDamping are evaluated on different DSP "
+                                 "chains; allowed: one chain (synthesize(..., dsp=...))")
+        t.dsp = chains.pop() if chains else None
+        if t.dsp is not None and (rs is not None or hinf is not None):
+            raise ParameterError(
+                f"{(rs or hinf).name} with a DSP chain: the H-infinity and zero-exclusion rows "
+                "describe the continuous loop, not the implemented one; allowed with dsp: "
+                "AddedDamping, Passivity, MaxPoleFrequency, StrictlyProper (check robust "
+                "stability of the implementation with hc.implement(design, structure=...))")
+        floor = pas is not None and pas.floor
+        n_pas = 0 if pas is None else (4 * (N_FLOOR_LOW + N_FLOOR_HIGH) + N_FLOOR_REFINE
+                                       if floor else N_PAS_BASE + N_PAS_REFINE)
         n_rs = N_RS_BASE + N_RS_REFINE if rs is not None else 0
         t.spec = GoalSpec(
             objective=kind,
             hinf=("objective" if kind == "hinf" else ("constraint" if t.hinf_max else None)),
-            n_pas=N_PAS_BASE + N_PAS_REFINE if pas is not None else 0,
+            n_pas=n_pas,
             n_dmp=4 * N_DMP_FREQ + N_DMP_REFINE if dmp is not None else 0,
             n_rs=n_rs, k_stable=pas is not None or dmp is not None,
-            min_damping=MIN_CL_DAMPING if kind != "hinf" else 0.0)
+            min_damping=MIN_CL_DAMPING if kind != "hinf" else 0.0,
+            floor=floor, sampled=t.dsp is not None and dmp is not None)
         if plant.actuator is not None:
             a = plant.actuator
             pb = t.pas_box or ActuatorUncertainty(0.0, 0.0)
@@ -237,8 +259,52 @@ class Targets:
         return self.spec.default
 
     # ----------------------------------------------------------------- sample sets
+    def slot(self, f_hz, dk: float, dc: float) -> list:
+        """Implemented-loop sample data: [w~, w~_proto, Re M, Im M, dk, dc] at f_hz."""
+        from ..implemented import multiplier, prototype_rad_s
+
+        w0 = self.scaling.time_scale
+        f = np.array([float(f_hz)])
+        m = multiplier(f, self.dsp)[0]
+        return [2 * math.pi * f[0] / w0, float(prototype_rad_s(f, self.dsp)[0]) / w0,
+                float(m.real), float(m.imag), float(dk), float(dc)]
+
+    def floor_slot(self, f_hz, dk: float, dc: float) -> list:
+        """A passivity-floor sample: :meth:`slot` + floor / dref (tightened)."""
+        fl = float(self.pas.floor_ns_per_m([f_hz])[0]) * (1 - TIGHTEN)
+        return self.slot(f_hz, dk, dc) + [fl / self.act[ACT_FIELDS.index("dref")]]
+
+    def floor_frequencies(self) -> np.ndarray:
+        """Floor sample frequencies (Hz): the actuator's box modes, a log grid to fs/2 (or
+        to 3000 x the suspension frequency) and, with a chain, a log grid to
+        FLOOR_FS_MULTIPLE fs away from the odd multiples of fs/2."""
+        a = self.plant.actuator
+        fa = math.sqrt(a.stiffness / a.mass) / (2 * math.pi)
+        box = self.pas_box
+        modes = [math.sqrt(max(a.stiffness + s_ * box.stiffness, 1e-300) / a.mass)
+                 / (2 * math.pi) for s_ in (-1.0, 0.0, 1.0)]
+        if self.dsp is None:
+            lo = np.geomspace(fa / 50.0, fa * 3000.0, N_FLOOR_LOW + N_FLOOR_HIGH - 3)
+            return np.sort(np.concatenate([lo, modes]))
+        nyq = self.dsp.fs / 2
+        near = np.geomspace(modes[0] / 3.0, modes[2] * 3.0, 12)
+        low = np.geomspace(fa / 50.0, nyq * 0.98, N_FLOOR_LOW - 12 - 3)
+        high = np.geomspace(nyq * 1.02, FLOOR_FS_MULTIPLE * self.dsp.fs, N_FLOOR_HIGH)
+        # keep away from (m + 1/2) fs, where the prototype's frequency is infinite
+        ph = np.mod(high / self.dsp.fs - 0.5, 1.0)
+        high = np.where(np.minimum(ph, 1 - ph) < 0.01, high * 1.011, high)
+        return np.sort(np.concatenate([low, near, modes, high]))
+
+    def initial_floor(self) -> list:
+        """Floor samples: every frequency of :meth:`floor_frequencies` x the box corners."""
+        out = [self.floor_slot(f, sk, sc) for f in self.floor_frequencies()
+               for sk, sc in CORNERS]
+        return out + [out[0]] * N_FLOOR_REFINE
+
     def initial_pas(self) -> list:
         """Passivity sample frequencies (scaled rad/s): a log grid around the actuator's modes."""
+        if self.spec.floor:
+            return self.initial_floor()
         a, w0 = self.plant.actuator, self.scaling.time_scale
         wn = math.sqrt(a.stiffness / a.mass)
         w = np.geomspace(wn / 50.0, wn * 3000.0, N_PAS_BASE)
@@ -254,6 +320,10 @@ class Targets:
         """Damping pairs (scaled w, dk, dc): band frequencies x box corners, then refinements."""
         f1, f2 = self.dmp.band_hz
         w0 = self.scaling.time_scale
+        if self.spec.sampled:
+            out = [self.slot(f, sk, sc) for f in np.geomspace(f1, f2, N_DMP_FREQ)
+                   for sk, sc in CORNERS]
+            return out + [out[0]] * N_DMP_REFINE
         out = [(2 * math.pi * f / w0, sk, sc) for f in np.geomspace(f1, f2, N_DMP_FREQ)
                for sk, sc in CORNERS]
         return out + [out[0]] * N_DMP_REFINE
@@ -352,8 +422,9 @@ class Targets:
 
     def goal_params(self, pas, dmp, rs, tau, gamma_ref) -> dict:
         """The NLP's requirement data for the current sample sets."""
-        out = {"act": self.act, "pas": np.asarray(pas, float) if pas else np.zeros(0),
-               "dmp": np.asarray(dmp, float).reshape(-1, 3) if dmp else np.zeros((0, 3))}
+        wd = self.spec.dmp_width
+        out = {"act": self.act, "pas": np.asarray(pas, float).reshape(-1) if pas else np.zeros(0),
+               "dmp": np.asarray(dmp, float).reshape(-1, wd) if dmp else np.zeros((0, wd))}
         if self.rs is not None:
             out["rs"] = self.rs_slots(rs)
             out["rs_margin"] = self.rs.margin * (1 + TIGHTEN)
@@ -388,7 +459,11 @@ class Targets:
         values, new = {}, {}
         w0 = self.scaling.time_scale
         act = self.plant.actuator
-        if self.pas is not None:
+        if self.pas is not None and self.spec.floor:
+            values["pas"], new_pas = self._check_floor(K, claim["pas"])
+            if new_pas:
+                new["pas"] = new_pas
+        elif self.pas is not None:
             rep = passivity(K, actuator=act, uncertainty=self.pas_box)
             values["pas"] = rep.margin
             if rep.margin < claim["pas"] * (1 - TARGET_RTOL) - 1e-12:
@@ -397,7 +472,11 @@ class Targets:
                       if b < claim["pas"] * (1 + TIGHTEN) and math.isfinite(f) and f > 0]
                 if fs:
                     new["pas"] = [2 * math.pi * f / w0 for f in fs[:N_PAS_REFINE // 2]]
-        if self.dmp is not None:
+        if self.dmp is not None and self.spec.sampled:
+            values["dmp"], new_dmp = self._check_impl_damping(K, claim["dmp"])
+            if new_dmp:
+                new["dmp"] = new_dmp
+        elif self.dmp is not None:
             d = claim["dmp"]
             minima = _damping_minima(K, act, self.dmp_box, self.dmp.band_hz)
             values["dmp"] = minima[0][1]
@@ -430,6 +509,43 @@ class Targets:
                 new["rs"] = ([2 * math.pi * f / w0] if math.isfinite(f) and f > 0 else []) \
                     + self._light_modes(K)
         return values, new
+
+    def _check_floor(self, K, beta_claim: float) -> tuple:
+        """(beta*_s-like value, new floor samples) of the floor rows at the claimed box.
+
+        The value is the claimed scaling when the floor holds there on the dense grid
+        and its refined minima, else the exact beta*_s (a bisection): the exact margin
+        is computed only when the claim fails (or at the final re-check).
+        """
+        from ..implemented import floor_margin, floor_minima
+
+        pas = self.pas
+        act = self.plant.actuator
+        b = max(float(beta_claim), 1e-9)
+        mins = floor_minima(K, act, self.pas_box, self.dsp, pas.structure_damping_ns_per_m,
+                            pas.above_hz, box=b)
+        tol = TARGET_RTOL * FLOOR_TOL_NS_PER_M
+        low = [m for m in mins if m[1] < tol + TIGHTEN * FLOOR_TOL_NS_PER_M]
+        if not mins or mins[0][1] >= -tol:
+            return b, []
+        beta_s = floor_margin(K, act, self.pas_box, self.dsp, pas.structure_damping_ns_per_m,
+                              pas.above_hz)[0]
+        new = [self.floor_slot(f, dk, dc) for f, _, (dk, dc) in low[:N_FLOOR_REFINE // 3]]
+        return beta_s, new
+
+    def _check_impl_damping(self, K, d: float) -> tuple:
+        """(worst in-band Re Z_a,impl, new pairs) of the implemented damping rows."""
+        from ..implemented import band_minima, worst_impedance
+
+        act = self.plant.actuator
+        minima = band_minima(K, act, self.dmp_box, self.dmp.band_hz, self.dsp)
+        low = [(f, val) for f, val in minima if val < d + TIGHTEN * max(abs(d), 1.0)]
+        new = []
+        if minima[0][1] < d - TARGET_RTOL * max(abs(d), 1.0) and low:
+            fs = [f for f, _ in low[:N_DMP_REFINE // 4]]
+            where = worst_impedance(K, act, self.dmp_box, fs, self.dsp)[2]
+            new = [self.slot(f, p[0], p[1]) for f, p in zip(fs, where, strict=True)]
+        return minima[0][1], new
 
     def objective_value(self, values: dict, gamma: float) -> float:
         """The certified objective (larger is better for damping and beta)."""
@@ -540,10 +656,22 @@ class RequirementSolver(StartSolver):
         """A level the start satisfies: its own beta* or its worst sampled damping."""
         K = self.prob.controller(self.st, self.theta, self.omegas, self.betas)
         tg = self.targets
+        if tg.spec.objective == "passivity" and tg.spec.floor:
+            from ..implemented import floor_margin
+
+            return -floor_margin(K, tg.plant.actuator, tg.pas_box, tg.dsp,
+                                 tg.pas.structure_damping_ns_per_m, tg.pas.above_hz)[0]
         if tg.spec.objective == "passivity":
             from ...robust.passivity import passivity
 
             return -passivity(K, actuator=tg.plant.actuator, uncertainty=tg.pas_box).margin
+        if tg.spec.sampled:
+            from ..implemented import worst_impedance
+
+            f = [p[0] * tg.scaling.time_scale / (2 * math.pi)
+                 for p in self.dmp[: 4 * N_DMP_FREQ : 4]]
+            vals = worst_impedance(K, tg.plant.actuator, tg.dmp_box, f, tg.dsp)[1]
+            return -float(np.min(vals)) / tg.act[ACT_FIELDS.index("dref")]
         from ...robust.passivity import added_damping_bounds
 
         w0 = tg.scaling.time_scale
@@ -666,7 +794,9 @@ class RequirementSolver(StartSolver):
 
     def _add_sample(self, name: str, sample, lam_g, used) -> int:
         """Replace the least active refinement slot of block ``name`` (not in ``used``)."""
-        blocks = {"pas": (self.pas, N_PAS_BASE, 4), "dmp": (self.dmp, 4 * N_DMP_FREQ, 1),
+        pas_block = (self.pas, self.targets.spec.n_pas - N_FLOOR_REFINE, 1) \
+            if self.targets.spec.floor else (self.pas, N_PAS_BASE, 4)
+        blocks = {"pas": pas_block, "dmp": (self.dmp, 4 * N_DMP_FREQ, 1),
                   "rs": (self.rs, N_RS_BASE, 4)}
         samples, nbase, per = blocks[name]
         sl = self.nlp.slices[name]

@@ -1,0 +1,282 @@
+"""The implemented loop's driving-point impedance, for designs made for a DSP chain.
+
+Formulation (``hc.synthesize(..., dsp=hc.Sampled(...))``)
+---------------------------------------------------------
+The NLP optimizes the **continuous Tustin prototype** K, not K_d directly. For the
+Tustin transform (with the chain's prewarping), K_d(e^{j w T}) = K(j warp(f)) exactly,
+warp(f) = c tan(pi f T) (c = 2/T, or w_p cot(w_p T/2) prewarped at w_p;
+:meth:`~hinf_casadi.Sampled.warp`), periodic in f with period fs and negative on
+(fs/2, fs) mod fs, where K(-j x) = conj K(j x). The fundamental harmonic of the
+controller as it acts on the actuator is then
+
+    K_eff(j w) = K_d(e^{j w T}) H0(j w) e^{-j w d T} F(j w) S(j w)
+               = K(j warp(f)) multiplier(f)
+
+(ZOH H0, d samples of delay, analog filters F and S: :meth:`~hinf_casadi.Sampled.multiplier`),
+and the implemented driving-point impedance is the actuator's with K_eff in place of
+K, Z_a,impl(j w) = m0 s (K_eff s^2 + q) / (m0 s^2 + q), q = k + c s. Every row of the
+NLP that uses K(j w) -- added damping and the passivity floor -- uses K_eff instead,
+so the rows are exactly K_d(e^{j w T}) times the chain. The exactness needs every pole
+of the prototype to be discretized as it is: a design made for the chain uses
+``fast_modes="keep"`` (:meth:`~hinf_casadi.Sampled.for_design`; residualizing or
+truncating poles above fs/2 would change K_d after the design), and
+:func:`hinf_casadi.implement` of such a design applies the stored chain.
+
+What is covered: the fundamental harmonic of the sampled loop, at every frequency
+(also above fs/2: K_d is periodic and the multiplier decays with the filters, so the
+rows and the dense checks run to :data:`CHECK_FS_MULTIPLE` fs, at least 100 kHz).
+The alias (harmonic) terms of the sampled loop are neglected here; the sampled
+certificate of :func:`hinf_casadi.implement` is the place that bounds them.
+
+The passivity floor
+-------------------
+``Passivity(margin, structure_damping_ns_per_m=d, above_hz=f_a)`` demands, on the
+actuator box scaled by ``margin``,
+
+    Re Z_a,impl(j w) >= -floor(f),   floor(f) = max(allowed(f), FLOOR_TOL_NS_PER_M),
+
+allowed(f) = d at f >= f_a (at every f when f_a is None) and 0 below f_a. The tolerance
+:data:`FLOOR_TOL_NS_PER_M` = 0.5 N s/m stands for "passive" where no structure damping
+is assumed: a sampled controller cannot be exactly passive near the suspension modes
+with a fixed number of samples, and 0.5 N s/m is below the damping of any mounted
+actuator's suspension (c0 of Table 1: 1.2 N s/m). The margin beta*_s is the largest box
+scaling with the floor met at every frequency (bisection on the dense grid and its
+refined local minima). The worst case over a box at one frequency is exact: Z_a is a
+Moebius map of q = k + j w c, so Re Z_a is harmonic in (k, c) and its minimum over the
+rectangle lies on an edge (closed form per edge,
+:func:`hinf_casadi.robust.passivity.added_damping_bounds`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import optimize
+
+from ..lft import as_controller, controller_matrices
+from ..robust.passivity import _kjw, _worst_on_box, box_limit
+
+__all__ = ["FLOOR_TOL_NS_PER_M", "CHECK_FS_MULTIPLE", "CHECK_MIN_HZ", "prototype_rad_s",
+           "effective_response", "worst_impedance", "floor_ns_per_m", "check_grid",
+           "floor_minima", "floor_margin", "band_minima", "deficit_curve"]
+
+#: Re Z_a >= -FLOOR_TOL_NS_PER_M where no structure damping is assumed (module docstring)
+FLOOR_TOL_NS_PER_M = 0.5
+#: the dense checks of a sampled design run to this multiple of fs (and at least CHECK_MIN_HZ)
+CHECK_FS_MULTIPLE = 10.0
+CHECK_MIN_HZ = 1e5
+#: |warp| is capped at this multiple of 2/T (the prototype's s -> infinity at fs/2 mod fs)
+WARP_CAP = 1e4
+#: bisection steps of beta*_s
+N_BISECT = 40
+
+
+def prototype_rad_s(frequency_hz, dsp=None) -> np.ndarray:
+    """Prototype frequency (rad/s, signed) of each absolute frequency: warp(f) or 2 pi f.
+
+    Capped at +-WARP_CAP 2/T next to fs/2 mod fs, where it is infinite.
+    """
+    f = np.asarray(frequency_hz, dtype=float)
+    if dsp is None:
+        return 2 * math.pi * f
+    x = dsp.warp(f)
+    cap = WARP_CAP * 2.0 * dsp.fs
+    return np.clip(np.where(np.isfinite(x), x, cap), -cap, cap)
+
+
+def multiplier(frequency_hz, dsp=None) -> np.ndarray:
+    """The chain's multiplier (1 without a chain)."""
+    f = np.asarray(frequency_hz, dtype=float)
+    if dsp is None:
+        return np.ones(f.shape, dtype=complex)
+    return dsp.multiplier(f)
+
+
+def effective_response(K, frequency_hz, dsp=None) -> np.ndarray:
+    """K_eff(j w) = K(j warp(f)) multiplier(f) of a continuous prototype (K(j w) if no chain).
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        SISO continuous controller (the Tustin prototype).
+    frequency_hz : array_like
+        Absolute frequencies (Hz, > 0).
+    dsp : Sampled, optional
+
+    Returns
+    -------
+    numpy.ndarray of complex
+    """
+    K = as_controller(K, ninputs=1, noutputs=1)
+    f = np.asarray(frequency_hz, dtype=float)
+    x = prototype_rad_s(f, dsp)
+    Kj = _kjw(K, np.abs(x))
+    Kj = np.where(x < 0, np.conj(Kj), Kj)
+    return Kj * multiplier(f, dsp)
+
+
+def worst_impedance(K, actuator, uncertainty, frequency_hz, dsp=None, box: float = 1.0):
+    """(nominal, worst over the box, worst point) of Re Z_a,impl in N s/m (exact per f)."""
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    w = 2 * math.pi * f
+    Ke = effective_response(K, f, dsp)
+    s = 1j * w
+    m0, k0, c0 = actuator.mass, actuator.stiffness, actuator.damping
+    nominal = (m0 * s * (Ke * s * s + c0 * s + k0) / (m0 * s * s + c0 * s + k0)).real
+    if box > 0:
+        worst, arg = _worst_on_box(Ke, w, actuator, uncertainty, box)
+    else:
+        worst, arg = nominal.copy(), np.zeros(f.shape + (2,))
+    return nominal, worst, arg
+
+
+def floor_ns_per_m(frequency_hz, structure_damping_ns_per_m: float = 0.0,
+                   above_hz: float | None = None) -> np.ndarray:
+    """floor(f) = max(allowed(f), FLOOR_TOL_NS_PER_M) (module docstring), N s/m."""
+    f = np.asarray(frequency_hz, dtype=float)
+    d = float(structure_damping_ns_per_m)
+    allowed = np.full(f.shape, d) if above_hz is None else np.where(f >= above_hz, d, 0.0)
+    return np.maximum(allowed, FLOOR_TOL_NS_PER_M)
+
+
+def _pole_hz(K) -> np.ndarray:
+    A = controller_matrices(K)[0]
+    lam = np.linalg.eigvals(A) if A.size else np.zeros(0)
+    return np.abs(lam[np.abs(lam) > 0]) / (2 * math.pi)
+
+
+def check_grid(actuator, uncertainty, dsp=None, K=None, above_hz=None,
+               f_max_hz=None) -> np.ndarray:
+    """Dense frequencies (Hz) of the checks: the suspension modes, the controller's poles,
+    and with a chain every frequency to max(CHECK_FS_MULTIPLE fs, CHECK_MIN_HZ) (linear
+    above fs/2, fs/400 apart, since K_d is periodic)."""
+    fa = math.sqrt(actuator.stiffness / actuator.mass) / (2 * math.pi)
+    modes = [math.sqrt(max(actuator.stiffness + s * uncertainty.stiffness, 1e-300)
+                       / actuator.mass) / (2 * math.pi) for s in (-1.0, 0.0, 1.0)]
+    poles = _pole_hz(K) if K is not None else np.zeros(0)
+    lo = min(fa / 100.0, *(poles / 100.0)) if poles.size else fa / 100.0
+    if dsp is None:
+        hi = f_max_hz or max([fa * 1e4] + list(poles * 1e3))
+        parts = [np.geomspace(lo, hi, int(200 * math.log10(hi / lo)))]
+    else:
+        nyq = dsp.fs / 2
+        hi = f_max_hz or max(CHECK_FS_MULTIPLE * dsp.fs, CHECK_MIN_HZ)
+        parts = [np.geomspace(lo, nyq, int(250 * math.log10(nyq / lo))),
+                 np.arange(nyq, hi, dsp.fs / 400.0), [hi]]
+    extra = [np.asarray(modes), poles]
+    if above_hz is not None:
+        extra.append(np.array([above_hz * (1 - 1e-9), above_hz]))
+    f = np.unique(np.concatenate(parts + extra))
+    return f[(f > 0) & (f <= hi)]
+
+
+def _local_minima(y: np.ndarray, count: int) -> list:
+    idx = [i for i in range(y.size) if (i == 0 or y[i] <= y[i - 1])
+           and (i == y.size - 1 or y[i] <= y[i + 1])]
+    return sorted(idx, key=lambda j: y[j])[:count]
+
+
+def _refine(fun, f: np.ndarray, i: int) -> tuple:
+    """Bounded Brent minimization of fun(f) (scalar) in log f around grid point i."""
+    lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
+    best = (float(f[i]), float(fun(f[i])))
+    if hi > lo:
+        r = optimize.minimize_scalar(lambda x: fun(math.exp(x)),
+                                     bounds=(math.log(lo), math.log(hi)), method="bounded",
+                                     options={"xatol": 1e-9})
+        if r.fun < best[1]:
+            best = (math.exp(float(r.x)), float(r.fun))
+    return best
+
+
+def floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
+                 above_hz=None, box: float = 1.0, count: int = 8, grid=None) -> list:
+    """Refined local minima of slack(f) = worst Re Z_a,impl + floor(f) on the box scaled by
+    ``box``, lowest first: a list of (f_hz, slack, (dk, dc) in units of the box)."""
+    K = as_controller(K, ninputs=1, noutputs=1)
+    f = check_grid(actuator, uncertainty, dsp, K, above_hz) if grid is None else grid
+
+    def slack(x):
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        return worst_impedance(K, actuator, uncertainty, x, dsp, box)[1] + \
+            floor_ns_per_m(x, structure_damping_ns_per_m, above_hz)
+
+    y = slack(f)
+    out = []
+    for i in _local_minima(y, count):
+        fi, yi = _refine(lambda x: float(slack(x)[0]), f, i)
+        out.append((fi, yi))
+    out.sort(key=lambda p: p[1])
+    fs_ = np.array([p[0] for p in out])
+    arg = worst_impedance(K, actuator, uncertainty, fs_, dsp, box)[2] if fs_.size else []
+    scale = box if box > 0 else 1.0
+    return [(fi, yi, (float(a[0]) / scale, float(a[1]) / scale))
+            for (fi, yi), a in zip(out, arg, strict=True)]
+
+
+def floor_margin(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
+                 above_hz=None, cap: float = 4.0) -> tuple:
+    """beta*_s: the largest box scaling with Re Z_a,impl >= -floor(f) at every f checked.
+
+    Bisection on the dense grid plus the refined local minima of the slack at the
+    bracketing scalings. Returns (beta*_s, critical frequency in Hz).
+    """
+    K = as_controller(K, ninputs=1, noutputs=1)
+    grid = check_grid(actuator, uncertainty, dsp, K, above_hz)
+    cap = min(cap, box_limit(actuator, uncertainty) * (1 - 1e-9))
+    extra = np.zeros(0)
+
+    def ok(b):
+        f = np.unique(np.concatenate([grid, extra]))
+        y = worst_impedance(K, actuator, uncertainty, f, dsp, b)[1] + \
+            floor_ns_per_m(f, structure_damping_ns_per_m, above_hz)
+        return float(y.min()) >= 0.0, float(f[int(np.argmin(y))])
+
+    def search(lo, hi):
+        for _ in range(N_BISECT):
+            mid = 0.5 * (lo + hi)
+            if ok(mid)[0]:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    if not ok(0.0)[0]:
+        return 0.0, ok(0.0)[1]
+    if ok(cap)[0]:
+        b = cap
+    else:
+        b = search(0.0, cap)
+    # the refined minima at b: a dip between grid points lowers it
+    mins = floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m, above_hz,
+                        box=max(b, 1e-12), grid=grid)
+    extra = np.array([m[0] for m in mins])
+    if not ok(b)[0]:
+        b = search(0.0, b) if ok(0.0)[0] else 0.0
+    return b, ok(b * (1 + 1e-9) + 1e-12)[1]
+
+
+def band_minima(K, actuator, uncertainty, band_hz, dsp=None, count: int = 6) -> list:
+    """Refined local minima (f_hz, worst-case Re Z_a,impl) over a band, lowest first."""
+    K = as_controller(K, ninputs=1, noutputs=1)
+    f1, f2 = band_hz
+    f = np.geomspace(f1, f2, max(64, int(200 * math.log10(f2 / f1))))
+    fp = _pole_hz(K)
+    f = np.unique(np.concatenate([f, fp[(fp > f1) & (fp < f2)]]))
+
+    def worst(x):
+        return worst_impedance(K, actuator, uncertainty, np.atleast_1d(x), dsp)[1]
+
+    y = worst(f)
+    out = [_refine(lambda x: float(worst(x)[0]), f, i) for i in _local_minima(y, count)]
+    return sorted(out, key=lambda p: p[1])
+
+
+def deficit_curve(K, actuator, uncertainty, dsp=None, frequency_hz=None) -> tuple:
+    """(f_hz, d(f) = max(0, -min over the box of Re Z_a,impl)) at box scaling 1, N s/m."""
+    K = as_controller(K, ninputs=1, noutputs=1)
+    f = check_grid(actuator, uncertainty, dsp, K) if frequency_hz is None else \
+        np.asarray(frequency_hz, dtype=float)
+    worst = worst_impedance(K, actuator, uncertainty, f, dsp)[1]
+    return f, np.maximum(0.0, -worst)
