@@ -52,7 +52,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize
 
 from ..lft import as_controller, controller_matrices
 from ..robust.passivity import _kjw, _worst_on_box, box_limit
@@ -69,7 +68,7 @@ CHECK_MIN_HZ = 1e5
 #: |warp| is capped at this multiple of 2/T (the prototype's s -> infinity at fs/2 mod fs)
 WARP_CAP = 1e4
 #: bisection steps of beta*_s
-N_BISECT = 40
+N_BISECT = 30
 
 
 def prototype_rad_s(frequency_hz, dsp=None) -> np.ndarray:
@@ -91,6 +90,85 @@ def multiplier(frequency_hz, dsp=None) -> np.ndarray:
     if dsp is None:
         return np.ones(f.shape, dtype=complex)
     return dsp.multiplier(f)
+
+
+class _Impedance:
+    """Fast evaluation of K_eff and of the worst case over the box for one controller.
+
+    K(j x) from its poles and residues (checked against a direct solve; the direct
+    solve is used when the modal form is inaccurate), the chain's multiplier from its
+    filters' poles: the refinements evaluate thousands of single frequencies.
+    """
+
+    def __init__(self, K, actuator, uncertainty, dsp):
+        self.K = as_controller(K, ninputs=1, noutputs=1)
+        self.actuator, self.uncertainty, self.dsp = actuator, uncertainty, dsp
+        A, B, C, D = controller_matrices(self.K)
+        self.d = complex(D[0, 0])
+        self.modal = None
+        if A.shape[0]:
+            lam, V = np.linalg.eig(A)
+            try:
+                left = np.linalg.solve(V, B[:, 0].astype(complex))
+                res = (C[0].astype(complex) @ V) * left
+                probe = np.geomspace(1.0, 1e6, 7) * max(1.0, float(np.abs(lam).max()) / 1e3)
+                modal = self.d + (res[None, :] / (1j * probe[:, None] - lam[None, :])).sum(1)
+                direct = _kjw(self.K, probe)
+                if np.all(np.abs(modal - direct) <= 1e-9 * (np.abs(direct) + abs(self.d)
+                                                            + 1e-300)):
+                    self.modal = (lam, res)
+            except np.linalg.LinAlgError:
+                self.modal = None
+        else:
+            self.modal = (np.zeros(0), np.zeros(0))
+        if dsp is not None:
+            self.fpoles = [flt.poles() for flt in dsp.filters()]
+
+    def k_jx(self, x):
+        """K(j x) for signed x (K(-j x) = conj K(j x))."""
+        ax = np.abs(x)
+        if self.modal is not None:
+            lam, res = self.modal
+            Kj = self.d + (res[None, :] / (1j * ax.reshape(-1, 1) - lam[None, :])).sum(1)
+            Kj = Kj.reshape(ax.shape)
+        else:
+            Kj = _kjw(self.K, ax)
+        return np.where(x < 0, np.conj(Kj), Kj)
+
+    def multiplier(self, f):
+        """ZOH x delay x filters (1 without a chain)."""
+        if self.dsp is None:
+            return np.ones(f.shape, dtype=complex)
+        dsp = self.dsp
+        x = np.pi * f / dsp.fs
+        m = np.sinc(f / dsp.fs) * np.exp(-1j * x * (1 + 2 * dsp.delay_samples))
+        s = 2j * np.pi * f
+        for poles in self.fpoles:
+            for p in poles:
+                m = m * (-p / (s - p))
+        return m
+
+    def k_eff(self, f):
+        """K_eff(j w) = K(j warp(f)) multiplier(f)."""
+        f = np.asarray(f, dtype=float)
+        return self.k_jx(prototype_rad_s(f, self.dsp)) * self.multiplier(f)
+
+    def nominal(self, f):
+        """Re Z_a,impl for the nominal actuator."""
+        f = np.asarray(f, dtype=float)
+        s = 2j * math.pi * f
+        a = self.actuator
+        Ke = self.k_eff(f)
+        return (a.mass * s * (Ke * s * s + a.damping * s + a.stiffness)
+                / (a.mass * s * s + a.damping * s + a.stiffness)).real
+
+    def worst(self, f, box: float = 1.0):
+        """(min over the box scaled by ``box`` of Re Z_a,impl, its (dk, dc))."""
+        f = np.atleast_1d(np.asarray(f, dtype=float))
+        if box <= 0:
+            return self.nominal(f), np.zeros(f.shape + (2,))
+        return _worst_on_box(self.k_eff(f), 2 * math.pi * f, self.actuator, self.uncertainty,
+                             box)
 
 
 def effective_response(K, frequency_hz, dsp=None) -> np.ndarray:
@@ -119,13 +197,10 @@ def effective_response(K, frequency_hz, dsp=None) -> np.ndarray:
 def worst_impedance(K, actuator, uncertainty, frequency_hz, dsp=None, box: float = 1.0):
     """(nominal, worst over the box, worst point) of Re Z_a,impl in N s/m (exact per f)."""
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    w = 2 * math.pi * f
-    Ke = effective_response(K, f, dsp)
-    s = 1j * w
-    m0, k0, c0 = actuator.mass, actuator.stiffness, actuator.damping
-    nominal = (m0 * s * (Ke * s * s + c0 * s + k0) / (m0 * s * s + c0 * s + k0)).real
+    ev = _Impedance(K, actuator, uncertainty, dsp)
+    nominal = ev.nominal(f)
     if box > 0:
-        worst, arg = _worst_on_box(Ke, w, actuator, uncertainty, box)
+        worst, arg = ev.worst(f, box)
     else:
         worst, arg = nominal.copy(), np.zeros(f.shape + (2,))
     return nominal, worst, arg
@@ -177,39 +252,47 @@ def _local_minima(y: np.ndarray, count: int) -> list:
     return sorted(idx, key=lambda j: y[j])[:count]
 
 
-def _refine(fun, f: np.ndarray, i: int) -> tuple:
-    """Bounded Brent minimization of fun(f) (scalar) in log f around grid point i."""
-    lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
-    best = (float(f[i]), float(fun(f[i])))
-    if hi > lo:
-        r = optimize.minimize_scalar(lambda x: fun(math.exp(x)),
-                                     bounds=(math.log(lo), math.log(hi)), method="bounded",
-                                     options={"xatol": 1e-9})
-        if r.fun < best[1]:
-            best = (math.exp(float(r.x)), float(r.fun))
-    return best
+def _refine(fun, f: np.ndarray, idx: list, iters: int = 48) -> list:
+    """Golden-section minimization of fun (vectorized over points) in log f around each grid
+    point of ``idx`` (between its neighbours); [(f, value)] per index."""
+    if not idx:
+        return []
+    i = np.asarray(idx)
+    lo = np.log(f[np.maximum(i - 1, 0)])
+    hi = np.log(f[np.minimum(i + 1, f.size - 1)])
+    best_x, best_y = np.log(f[i]), fun(f[i])
+    g = (math.sqrt(5) - 1) / 2
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    y1, y2 = fun(np.exp(x1)), fun(np.exp(x2))
+    for _ in range(iters):
+        left = y1 <= y2                       # the minimum lies in [lo, x2]
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        nx1 = np.where(left, hi - g * (hi - lo), x2)
+        nx2 = np.where(left, x1, lo + g * (hi - lo))
+        ny = fun(np.exp(np.where(left, nx1, nx2)))
+        y1, y2 = np.where(left, ny, y2), np.where(left, y1, ny)
+        x1, x2 = nx1, nx2
+    for x, y in ((x1, y1), (x2, y2)):
+        better = y < best_y
+        best_x, best_y = np.where(better, x, best_x), np.where(better, y, best_y)
+    return [(float(math.exp(x)), float(y)) for x, y in zip(best_x, best_y, strict=True)]
 
 
 def floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
-                 above_hz=None, box: float = 1.0, count: int = 8, grid=None) -> list:
+                 above_hz=None, box: float = 1.0, count: int = 8, grid=None, ev=None) -> list:
     """Refined local minima of slack(f) = worst Re Z_a,impl + floor(f) on the box scaled by
     ``box``, lowest first: a list of (f_hz, slack, (dk, dc) in units of the box)."""
-    K = as_controller(K, ninputs=1, noutputs=1)
-    f = check_grid(actuator, uncertainty, dsp, K, above_hz) if grid is None else grid
+    ev = _Impedance(K, actuator, uncertainty, dsp) if ev is None else ev
+    f = check_grid(actuator, uncertainty, dsp, ev.K, above_hz) if grid is None else grid
 
     def slack(x):
-        x = np.atleast_1d(np.asarray(x, dtype=float))
-        return worst_impedance(K, actuator, uncertainty, x, dsp, box)[1] + \
-            floor_ns_per_m(x, structure_damping_ns_per_m, above_hz)
+        return ev.worst(x, box)[0] + floor_ns_per_m(x, structure_damping_ns_per_m, above_hz)
 
-    y = slack(f)
-    out = []
-    for i in _local_minima(y, count):
-        fi, yi = _refine(lambda x: float(slack(x)[0]), f, i)
-        out.append((fi, yi))
-    out.sort(key=lambda p: p[1])
-    fs_ = np.array([p[0] for p in out])
-    arg = worst_impedance(K, actuator, uncertainty, fs_, dsp, box)[2] if fs_.size else []
+    out = sorted(_refine(slack, f, _local_minima(slack(f), count)), key=lambda p: p[1])
+    if not out:
+        return []
+    arg = ev.worst(np.array([p[0] for p in out]), box)[1]
     scale = box if box > 0 else 1.0
     return [(fi, yi, (float(a[0]) / scale, float(a[1]) / scale))
             for (fi, yi), a in zip(out, arg, strict=True)]
@@ -222,16 +305,33 @@ def floor_margin(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
     Bisection on the dense grid plus the refined local minima of the slack at the
     bracketing scalings. Returns (beta*_s, critical frequency in Hz).
     """
-    K = as_controller(K, ninputs=1, noutputs=1)
-    grid = check_grid(actuator, uncertainty, dsp, K, above_hz)
+    ev = _Impedance(K, actuator, uncertainty, dsp)
+    grid = full = check_grid(actuator, uncertainty, dsp, ev.K, above_hz)
+    fl_grid = floor_ns_per_m(grid, structure_damping_ns_per_m, above_hz)
     cap = min(cap, box_limit(actuator, uncertainty) * (1 - 1e-9))
-    extra = np.zeros(0)
+    Ke = ev.k_eff(grid)
+    w = 2 * math.pi * grid
+    extra = [np.zeros(0)]
+    # the worst case falls with the box scaling: only frequencies that fail at the cap
+    # can decide the bisection
+    if cap > 0:
+        keep = _worst_on_box(Ke, w, actuator, uncertainty, cap)[0] + fl_grid < 0
+        keep |= ev.nominal(grid) + fl_grid < 0
+        if keep.any():
+            grid, fl_grid, Ke, w = grid[keep], fl_grid[keep], Ke[keep], w[keep]
+        else:
+            grid, fl_grid, Ke, w = grid[:1], fl_grid[:1], Ke[:1], w[:1]
 
     def ok(b):
-        f = np.unique(np.concatenate([grid, extra]))
-        y = worst_impedance(K, actuator, uncertainty, f, dsp, b)[1] + \
-            floor_ns_per_m(f, structure_damping_ns_per_m, above_hz)
-        return float(y.min()) >= 0.0, float(f[int(np.argmin(y))])
+        y = (_worst_on_box(Ke, w, actuator, uncertainty, b)[0] if b > 0 else ev.nominal(grid)) \
+            + fl_grid
+        fmin, ymin = float(grid[int(np.argmin(y))]), float(y.min())
+        if extra[0].size:
+            ye = ev.worst(extra[0], b)[0] + floor_ns_per_m(extra[0], structure_damping_ns_per_m,
+                                                          above_hz)
+            if ye.min() < ymin:
+                fmin, ymin = float(extra[0][int(np.argmin(ye))]), float(ye.min())
+        return ymin >= 0.0, fmin
 
     def search(lo, hi):
         for _ in range(N_BISECT):
@@ -242,35 +342,34 @@ def floor_margin(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
                 hi = mid
         return lo
 
-    if not ok(0.0)[0]:
-        return 0.0, ok(0.0)[1]
-    if ok(cap)[0]:
-        b = cap
-    else:
-        b = search(0.0, cap)
-    # the refined minima at b: a dip between grid points lowers it
-    mins = floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m, above_hz,
-                        box=max(b, 1e-12), grid=grid)
-    extra = np.array([m[0] for m in mins])
-    if not ok(b)[0]:
+    good0, f0 = ok(0.0)
+    if not good0:
+        return 0.0, f0
+    b = cap if ok(cap)[0] else search(0.0, cap)
+    # the refined minima at b: a dip between grid points lowers it (repeated at the lowered
+    # scaling, whose minima can lie elsewhere)
+    for _ in range(3):
+        mins = floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m,
+                            above_hz, box=max(b, 1e-12), grid=full, ev=ev)
+        extra[0] = np.unique(np.concatenate([extra[0], [m[0] for m in mins]]))
+        if ok(b)[0]:
+            break
         b = search(0.0, b) if ok(0.0)[0] else 0.0
     return b, ok(b * (1 + 1e-9) + 1e-12)[1]
 
 
 def band_minima(K, actuator, uncertainty, band_hz, dsp=None, count: int = 6) -> list:
     """Refined local minima (f_hz, worst-case Re Z_a,impl) over a band, lowest first."""
-    K = as_controller(K, ninputs=1, noutputs=1)
+    ev = _Impedance(K, actuator, uncertainty, dsp)
     f1, f2 = band_hz
     f = np.geomspace(f1, f2, max(64, int(200 * math.log10(f2 / f1))))
-    fp = _pole_hz(K)
+    fp = _pole_hz(ev.K)
     f = np.unique(np.concatenate([f, fp[(fp > f1) & (fp < f2)]]))
 
     def worst(x):
-        return worst_impedance(K, actuator, uncertainty, np.atleast_1d(x), dsp)[1]
+        return ev.worst(x)[0]
 
-    y = worst(f)
-    out = [_refine(lambda x: float(worst(x)[0]), f, i) for i in _local_minima(y, count)]
-    return sorted(out, key=lambda p: p[1])
+    return sorted(_refine(worst, f, _local_minima(worst(f), count)), key=lambda p: p[1])
 
 
 def deficit_curve(K, actuator, uncertainty, dsp=None, frequency_hz=None) -> tuple:

@@ -429,6 +429,10 @@ def _template_starts(prob: Problem, rng) -> list:
                           [1.0, 2 * _BANDPASS["zeta"] * w1, w1 * w1])] + extra(k - 2)))
     elif k == 1:
         cands.append(("low-pass mass feedback", [tf([g * wp], [1.0, wp])]))
+    if tg.dsp is not None:
+        # hook: a design for a DSP chain starts from the chain's own templates
+        # (targets.Targets.chain_templates); the continuous ones violate its floor
+        cands = [(label, [K]) for label, K in tg.chain_templates(k)]
     if k == 0 or tg.pas is not None and k == 1:
         # a start no optimizer leaves usefully, but feasible: only where nothing else is
         cands.append(("near-zero controller (the bare actuator)", extra(k)))

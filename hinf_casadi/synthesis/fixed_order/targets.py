@@ -52,6 +52,9 @@ N_PAS_BASE, N_PAS_REFINE = 36, 12
 #: passivity-floor frequencies (each with the 4 corners) below and above fs/2 (or the
 #: actuator's modes without a chain), and refinement samples (frequency, box point)
 N_FLOOR_LOW, N_FLOOR_HIGH, N_FLOOR_REFINE = 44, 64, 24
+#: the chain template of :meth:`Targets.chain_templates` (rad/s, N s/m, kg, Hz)
+_CHAIN_TEMPLATE = {"fs": 10e3, "mass": 0.2013, "gain": 75.17, "wz": 2566.0, "w1": 665.6,
+                   "w2": 9270.4, "extra_hz": 1500.0}
 #: a chain's floor samples reach this multiple of fs (the multiplier decays with the filter)
 FLOOR_FS_MULTIPLE = 6.0
 #: added-damping frequencies in the band (each with the 4 corners), and refinement pairs
@@ -252,6 +255,37 @@ class Targets:
             t.act = np.array([a.mass, a.stiffness, a.damping, pb.stiffness, pb.damping,
                               db.stiffness, db.damping, gain, scaling.time_scale, a.damping])
         return t
+
+    def chain_templates(self, order: int) -> list:
+        """Starts of a design for a DSP chain: [(label, K)] in original units (order <= 2).
+
+        A lagged velocity feedback u = g (s + w_z) / ((s + w_1)(s + w_2)) a, found by a
+        seeded SLSQP search on the 10 kHz chain of the issue (Table 1 actuator, delay 1,
+        Butterworth(4) at fs/4, floor 50 N s/m above 1 kHz: 15 N s/m in band after the
+        NLP), its poles and zero scaled with fs / 10 kHz and its gain with the actuator
+        mass; and the same at a third of the gain (inside the floor on slower chains).
+        """
+        if self.dsp is None or order < 1:
+            return []
+        r = self.dsp.fs / _CHAIN_TEMPLATE["fs"]
+        mass = self.plant.actuator.mass / _CHAIN_TEMPLATE["mass"]
+        w1, w2, wz = (_CHAIN_TEMPLATE[k] * r for k in ("w1", "w2", "wz"))
+        g = _CHAIN_TEMPLATE["gain"] * mass
+        if order == 1:
+            return [("chain lag (first order)", ct.ss(ct.tf([g], [1.0, w1])))]
+        out = []
+        for scale in (1.0, 1.0 / 3.0):
+            K = ct.ss(ct.tf([scale * g, scale * g * wz], np.polymul([1.0, w1], [1.0, w2])))
+            # further states: weak band-pass sections just above the band (where the phase
+            # of the chain limits the damping), an octave apart, and a first-order lag
+            for i in range((order - 2) // 2):
+                w = 2 * math.pi * _CHAIN_TEMPLATE["extra_hz"] * r * 2.0 ** i
+                K = ct.parallel(K, ct.ss(ct.tf([1e-2 * g / w, 0.0], [1.0, 1.4 * w, w * w])))
+            if order % 2:
+                w = 2 * math.pi * _CHAIN_TEMPLATE["extra_hz"] * r
+                K = ct.parallel(K, ct.ss(ct.tf([1e-2 * g / w], [1.0, w])))
+            out.append((f"chain lagged velocity feedback x {scale:.3g}", K))
+        return out
 
     @property
     def default(self) -> bool:
@@ -514,8 +548,8 @@ class Targets:
         """(beta*_s-like value, new floor samples) of the floor rows at the claimed box.
 
         The value is the claimed scaling when the floor holds there on the dense grid
-        and its refined minima, else the exact beta*_s (a bisection): the exact margin
-        is computed only when the claim fails (or at the final re-check).
+        and its refined minima, else the exact beta*_s (a bisection) for a passivity
+        objective and 0 for a constraint (the final re-check computes beta*_s).
         """
         from ..implemented import floor_margin, floor_minima
 
@@ -528,8 +562,10 @@ class Targets:
         low = [m for m in mins if m[1] < tol + TIGHTEN * FLOOR_TOL_NS_PER_M]
         if not mins or mins[0][1] >= -tol:
             return b, []
+        # the exact margin only where it is the objective (a bisection); a missed constraint
+        # reports 0 (its samples are what the refinement needs)
         beta_s = floor_margin(K, act, self.pas_box, self.dsp, pas.structure_damping_ns_per_m,
-                              pas.above_hz)[0]
+                              pas.above_hz)[0] if self.spec.objective == "passivity" else 0.0
         new = [self.floor_slot(f, dk, dc) for f, _, (dk, dc) in low[:N_FLOOR_REFINE // 3]]
         return beta_s, new
 

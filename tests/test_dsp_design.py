@@ -1,0 +1,215 @@
+"""Design for the implementation (issue 20, part 4): invariants of the implemented rows.
+
+The rows use K(j warp(f)) x multiplier(f) of the continuous Tustin prototype K; the
+invariant is that this *is* the DSP's K_d(e^{j w T}) times the chain (checked against
+an independent Tustin discretization), that the NLP's CasADi rows equal the numpy
+checker at the same (frequency, box point), and that the chain travels with the design
+(archive, implement, CLI).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import casadi as ca
+import control as ct
+import numpy as np
+import pytest
+
+import hinf_casadi as hc
+from hinf_casadi.synthesis import implemented as im
+
+CHAIN = hc.Sampled(10e3, 1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))
+
+
+def _random_k(rng, order=4):
+    """A stable SISO controller with poles from 50 Hz to 20 kHz (some above fs/2)."""
+    poles = []
+    for f in np.geomspace(50.0, 20e3, order // 2):
+        w = 2 * math.pi * f
+        z = rng.uniform(0.05, 0.9)
+        wd = w * math.sqrt(1 - z * z)
+        poles += [complex(-z * w, wd), complex(-z * w, -wd)]
+    den = np.real(np.poly(poles))
+    num = rng.normal(size=order) * den[-1] * 1e-3
+    return ct.ss(ct.tf(num, den))
+
+
+@pytest.mark.parametrize("prewarp", [None, 800.0])
+def test_rows_are_the_tustin_controller_times_the_chain(prewarp):
+    rng = np.random.default_rng(3)
+    K = _random_k(rng)
+    chain = hc.Sampled(10e3, 1, antialias=hc.Butterworth(4, cutoff_hz=2500.0),
+                       prewarp_hz=prewarp).for_design()
+    opts = {"prewarp_frequency": 2 * math.pi * prewarp} if prewarp else {}
+    Kd = ct.sample_system(K, chain.dt, method="bilinear", **opts)
+    f = np.concatenate([np.geomspace(1.0, 4.9e3, 40), np.linspace(5.1e3, 60e3, 80)])
+    z = np.exp(2j * math.pi * f * chain.dt)
+    kd = np.array([complex(Kd(zi)) for zi in z])
+    got = im.effective_response(K, f, chain)
+    want = kd * chain.multiplier(f)
+    np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-12 * np.abs(want).max())
+
+
+def test_design_chain_keeps_every_pole():
+    chain = hc.Sampled(10e3).for_design()
+    assert chain.fast_modes == "keep" and chain.method == "tustin"
+    with pytest.raises(hc.ParameterError, match="tustin"):
+        hc.Sampled(10e3, method="zoh").for_design()
+
+
+def test_floor_semantics():
+    f = np.array([10.0, 999.0, 1000.0, 5e4])
+    np.testing.assert_allclose(im.floor_ns_per_m(f), [0.5] * 4)
+    np.testing.assert_allclose(im.floor_ns_per_m(f, 50.0, 1000.0), [0.5, 0.5, 50.0, 50.0])
+    np.testing.assert_allclose(im.floor_ns_per_m(f, 50.0), [50.0] * 4)
+    p = hc.Passivity(structure_damping_ns_per_m=50.0, above_hz=1000.0)
+    assert p.floor and not hc.Passivity().floor
+    assert "floor 50 N s/m above 1000 Hz" in p.name
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"structure_damping_ns_per_m": -1.0}, "structure_damping_ns_per_m = -1.0"),
+    ({"above_hz": 0.0}, "above_hz"),
+    ({"dsp": 10e3}, "allowed: hc.Sampled"),
+])
+def test_passivity_arguments_are_validated(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        hc.Passivity(**kwargs)
+
+
+def test_nlp_rows_equal_the_checker(actuator, uncertainty):
+    """The CasADi floor and damping rows at a sample = Re Z_a,impl of the numpy checker.
+
+    The rows see K only through K(j w_proto) times the multiplier; with a static unit gain
+    K = 1 and the multiplier set to the checker's K_eff, the row is Re Z_a,impl itself.
+    """
+    from hinf_casadi.synthesis.fixed_order.goals import ACT_FIELDS, floor_row, impl_damping_row
+    from hinf_casadi.synthesis.fixed_order.params import SectionStructure
+
+    K = _random_k(np.random.default_rng(5), order=2)
+    chain = CHAIN.for_design()
+    f = np.array([150.0, 900.0, 3000.0, 7300.0, 14e3])
+    ke = im.effective_response(K, f, chain)
+    w = 2 * math.pi * f
+    st = SectionStructure(1, 1, (), (), False)
+    theta = ca.SX.sym("th", st.ntheta)
+    act = {name: 1.0 for name in ACT_FIELDS}
+    act.update(m0=actuator.mass, k0=actuator.stiffness, c0=actuator.damping,
+               ke_pas=uncertainty.stiffness, ce_pas=uncertainty.damping,
+               ke_dmp=uncertainty.stiffness, ce_dmp=uncertainty.damping)
+    for dk, dc in ((1.0, -1.0), (-0.3, 0.7)):
+        k = actuator.stiffness + dk * uncertainty.stiffness
+        c = actuator.damping + dc * uncertainty.damping
+        s = 1j * w
+        want = (actuator.mass * s * (ke * s * s + c * s + k)
+                / (actuator.mass * s * s + c * s + k)).real
+        for i in range(f.size):
+            slot = [w[i], 1.0, ke[i].real, ke[i].imag, dk, dc, 0.25]
+            row = ca.Function("r", [theta], [floor_row(st, theta, [], [], slot, 1.0, act)])
+            drow = ca.Function("d", [theta], [impl_damping_row(st, theta, [], [], slot[:6],
+                                                               2.0, act)])
+            assert float(row(1.0)) == pytest.approx(want[i] + 0.25, rel=1e-9, abs=1e-9)
+            assert float(drow(1.0)) == pytest.approx(want[i] - 2.0, rel=1e-9, abs=1e-9)
+
+
+def test_worst_case_is_the_box_minimum(actuator, uncertainty):
+    """The closed-form worst case over the box is the minimum of a dense box grid."""
+    rng = np.random.default_rng(7)
+    K = _random_k(rng)
+    chain = CHAIN.for_design()
+    f = np.array([30.0, 400.0, 1480.0, 6200.0])
+    worst = im.worst_impedance(K, actuator, uncertainty, f, chain)[1]
+    g = np.linspace(-1, 1, 41)
+    ke = im.effective_response(K, f, chain)
+    w = 2 * math.pi * f
+    s = 1j * w
+    dense = np.full(f.shape, np.inf)
+    for dk in g:
+        for dc in g:
+            k = actuator.stiffness + dk * uncertainty.stiffness
+            c = actuator.damping + dc * uncertainty.damping
+            z = (actuator.mass * s * (ke * s * s + c * s + k)
+                 / (actuator.mass * s * s + c * s + k)).real
+            dense = np.minimum(dense, z)
+    assert np.all(worst <= dense + 1e-9 * np.maximum(1.0, np.abs(dense)))
+    assert np.all(worst >= dense - 0.02 * np.maximum(1.0, np.abs(dense)))
+
+
+def test_continuous_passive_design_has_the_issue_deficit(actuator, uncertainty):
+    """A strictly passive continuous K is passive on the floor check without a chain, and the
+    implemented deficit of a velocity band-pass on the 10 kHz chain is > 0 above 1 kHz."""
+    K = ct.ss(ct.tf([15.6, 0.0], [1.0, 2 * 0.9 * 126.0, 126.0 ** 2]))
+    b, _ = im.floor_margin(K, actuator, uncertainty, None)
+    assert b >= 1.0
+    assert hc.passivity(K, actuator=actuator, uncertainty=uncertainty).margin >= 1.0
+    f, d = im.deficit_curve(K, actuator, uncertainty, CHAIN.for_design())
+    assert f.max() >= 1e5 - 1e-6
+    assert np.all(d >= 0)
+
+
+def test_dsp_rejects_continuous_requirements(plant2):
+    with pytest.raises(hc.ParameterError, match="continuous loop"):
+        hc.synthesize(plant2, order=2, dsp=CHAIN)
+    with pytest.raises(hc.ParameterError, match="continuous loop"):
+        hc.synthesize(plant2, order=2, objective=hc.AddedDamping((100, 1000)),
+                      constraints=[hc.RobustStability()], dsp=CHAIN)
+    with pytest.raises(hc.ParameterError, match="fixed order"):
+        hc.synthesize(plant2, dsp=CHAIN)
+    with pytest.raises(hc.ParameterError, match="allowed: hc.Sampled"):
+        hc.synthesize(plant2, order=2, objective=hc.AddedDamping((100, 1000)), dsp=1e4)
+
+
+def _with_chain():
+    import dataclasses
+
+    from _designs import paper_design
+
+    return dataclasses.replace(paper_design(), dsp=CHAIN.for_design())
+
+
+def test_archive_round_trips_the_chain(tmp_path):
+    d = _with_chain()
+    path = tmp_path / "d.h5"
+    hc.save_design(path, d, frf=False)
+    back = hc.load_design(path)
+    assert back.dsp == d.dsp
+    assert isinstance(back.dsp.antialias, hc.Butterworth)
+
+
+def test_implement_takes_the_chain_from_the_design(actuator, uncertainty):
+    K = ct.ss([[-2e3]], [[1.0]], [[-1e-4]], [[0.0]])
+    d = _with_chain()
+    import dataclasses
+
+    d = dataclasses.replace(d, controller=K)
+    sdof = hc.SDOFStructure.paper()
+    impl = hc.implement(d, structure=sdof, simulate=False)
+    assert impl.fs == CHAIN.fs
+    with pytest.warns(hc.HinfCasadiWarning, match="overrides the design's chain"):
+        impl2 = hc.implement(d, 20e3, structure=sdof, simulate=False)
+    assert impl2.fs == 20e3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hc.HinfCasadiWarning)
+        hc.implement(d, 10e3, antialias=hc.Butterworth(4, cutoff_hz=2500.0), structure=sdof,
+                     simulate=False)      # the same chain given explicitly: no warning
+    with pytest.raises(hc.ParameterError, match="fs = None"):
+        hc.implement(K, actuator=actuator, uncertainty=uncertainty, structure=sdof)
+
+
+def test_example_toml_builds_the_chain_and_the_floor():
+    import argparse
+    from pathlib import Path
+
+    from hinf_casadi.cli import config
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "dsp_design.toml"
+    args = argparse.Namespace(config=str(path))
+    cfg = config.resolve(args)
+    inp = config.build_inputs(cfg)
+    assert inp.dsp == hc.Sampled(10e3, 1, antialias=hc.Butterworth(4, cutoff_hz=2500.0),
+                                 filter_position="output")
+    pas = [c for c in inp.constraints if isinstance(c, hc.Passivity)][0]
+    assert pas.structure_damping_ns_per_m == 50.0 and pas.above_hz == 1000.0
+    assert isinstance(inp.objective, hc.AddedDamping) and inp.order == 4
