@@ -213,3 +213,50 @@ def test_example_toml_builds_the_chain_and_the_floor():
     pas = [c for c in inp.constraints if isinstance(c, hc.Passivity)][0]
     assert pas.structure_damping_ns_per_m == 50.0 and pas.above_hz == 1000.0
     assert isinstance(inp.objective, hc.AddedDamping) and inp.order == 4
+
+
+@pytest.fixture(scope="module")
+def dsp_design(plant2):
+    chain = hc.Sampled(20e3, 1, antialias=hc.Butterworth(4, cutoff_hz=5000.0),
+                       filter_position="output")
+    return hc.synthesize(plant2, order=2, objective=hc.AddedDamping((100, 1000)),
+                         constraints=[hc.Passivity(structure_damping_ns_per_m=50.0,
+                                                   above_hz=1000.0)], dsp=chain)
+
+
+def _independent_worst(d, f, act, unc, n=101):
+    """Worst Re Z_a,impl over the box's edges with K_d from python-control's Tustin."""
+    chain = d.dsp
+    Kd = ct.sample_system(d.controller, chain.dt, method="bilinear")
+    z = np.exp(2j * math.pi * f * chain.dt)
+    kd = np.array([complex(Kd(zi)) for zi in z])
+    ke = kd * chain.multiplier(f)
+    s = 2j * math.pi * f
+    t = np.linspace(-1, 1, n)
+    pts = [(x, y) for x in t for y in (-1.0, 1.0)] + [(y, x) for x in t for y in (-1.0, 1.0)]
+    out = np.full(f.shape, np.inf)
+    for dk, dc in pts:
+        k = act.stiffness + dk * unc.stiffness
+        c = act.damping + dc * unc.damping
+        out = np.minimum(out, (act.mass * s * (ke * s * s + c * s + k)
+                               / (act.mass * s * s + c * s + k)).real)
+    return out
+
+
+def test_dsp_design_meets_its_floor_independently(dsp_design, actuator, uncertainty):
+    d = dsp_design
+    assert d.dsp == hc.Sampled(20e3, 1, antialias=hc.Butterworth(4, cutoff_hz=5000.0),
+                               filter_position="output").for_design()
+    assert all(r.met for r in d.requirements)
+    assert "implemented loop" in d.requirements[0].name
+    f = np.unique(np.concatenate([np.geomspace(1.0, 1e4, 1500), np.arange(1e4, 1e5, 50.0)]))
+    worst = _independent_worst(d, f, actuator, uncertainty)
+    # the floor: >= -0.5 N s/m below 1 kHz, >= -50 above (a grid independent of the NLP's)
+    assert worst[f < 1000].min() >= -0.5 - 1e-6
+    assert worst[f >= 1000].min() >= -50.0 - 1e-6
+    fb = np.geomspace(100.0, 1000.0, 400)
+    band = _independent_worst(d, fb, actuator, uncertainty).min()
+    # the reported in-band damping is the refined minimum: at most the grid's, and close
+    assert d.requirements[0].value <= band + 1e-6
+    assert d.requirements[0].value == pytest.approx(band, rel=1e-3)
+    assert d.requirements[0].value > 10.0     # a useful design, not the bare actuator

@@ -25,6 +25,13 @@ has), beta* the exact passivity margin (:func:`hinf_casadi.passivity`: beta* >= 
 means stable on every passive structure), the added damping Re Z_a(j w) in N s/m.
 The box is the plant's actuator uncertainty unless a requirement is given its own.
 
+**Floors and DSP chains.** ``Passivity(structure_damping_ns_per_m=d, above_hz=f_a)``
+demands Re Z_a >= -0.5 N s/m below f_a and >= -d above (the structure brings d of its
+own damping there); with ``synthesize(..., dsp=hc.Sampled(...))`` AddedDamping and
+Passivity are evaluated on the implemented loop, K_eff = K_d(e^{j w T}) x ZOH x delay x
+filters (fundamental harmonic), and the value of Passivity is the floor margin beta*_s
+(:mod:`hinf_casadi.synthesis.implemented` states the formulation and what it covers).
+
 After every solve each requirement is re-checked by its independent exact (or
 dense) computation, :meth:`Requirement.check`, and the results are
 ``Design.requirements``.

@@ -54,7 +54,8 @@ N_PAS_BASE, N_PAS_REFINE = 36, 12
 N_FLOOR_LOW, N_FLOOR_HIGH, N_FLOOR_REFINE = 44, 64, 24
 #: the chain template of :meth:`Targets.chain_templates` (rad/s, N s/m, kg, Hz)
 _CHAIN_TEMPLATE = {"fs": 10e3, "mass": 0.2013, "gain": 75.17, "wz": 2566.0, "w1": 665.6,
-                   "w2": 9270.4, "extra_hz": 1500.0}
+                   "w2": 9270.4, "extra_hz": 1500.0,
+                   "extra_gain": 0.3}
 #: a chain's floor samples reach this multiple of fs (the multiplier decays with the filter)
 FLOOR_FS_MULTIPLE = 6.0
 #: added-damping frequencies in the band (each with the 4 corners), and refinement pairs
@@ -280,7 +281,8 @@ class Targets:
             # of the chain limits the damping), an octave apart, and a first-order lag
             for i in range((order - 2) // 2):
                 w = 2 * math.pi * _CHAIN_TEMPLATE["extra_hz"] * r * 2.0 ** i
-                K = ct.parallel(K, ct.ss(ct.tf([1e-2 * g / w, 0.0], [1.0, 1.4 * w, w * w])))
+                K = ct.parallel(K, ct.ss(ct.tf([_CHAIN_TEMPLATE["extra_gain"] * g, 0.0],
+                                                [1.0, 1.4 * w, w * w])))
             if order % 2:
                 w = 2 * math.pi * _CHAIN_TEMPLATE["extra_hz"] * r
                 K = ct.parallel(K, ct.ss(ct.tf([1e-2 * g / w], [1.0, w])))

@@ -1,0 +1,197 @@
+"""Design for the implementation (issue 20, part 4): damping and deficit as implemented.
+
+    python benchmarks/dsp_design.py [--orders 2,4,6] [--cases 10k,20k] [--out ./bench_out]
+                                    [--update-results]
+
+For each chain (10 kHz / delay 1 / Butterworth(4) at 2.5 kHz, and 20 kHz / 1 / 5 kHz,
+the filter after the DAC as in the paper) and each order, ``hc.synthesize`` maximizes
+the worst-case added damping over 100-1000 Hz on the implemented loop, with the
+passivity floor ``Passivity(structure_damping_ns_per_m=50, above_hz=1000)`` (Re Z_a
+>= -0.5 N s/m below 1 kHz, >= -50 above), ``dsp=`` the chain.
+
+Every figure is re-checked **independently of the NLP and of
+hinf_casadi.synthesis.implemented**: K_d is the Tustin discretization of the design's
+prototype by python-control (``sample_system``), K_eff = K_d(e^{j w T}) x ZOH x delay x
+filter is evaluated on a dense grid to 100 kHz (log to fs/2, then fs/1000 apart), and
+the worst case over the +-50 % box is a brute-force minimum over the box's edges
+(201 points each; Re Z_a is harmonic in (k, c), so the edges hold the minimum).
+
+Goals (the issue): at 10 kHz, order <= 6: >= 60 N s/m in band, deficit <= 0.5 below
+1 kHz and <= 50 above, design time <= 10 s; at 20 kHz: >= 150 N s/m. The LP limits of
+the issue for reference: ~71 (10 kHz) and ~178 N s/m (20 kHz).
+
+Timing: one untimed warm-up design per order (it compiles the NLP of that structure
+into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,
+deterministic). Output: ``dsp_design.json`` and ``dsp_design.md`` in ``--out``
+(default ./bench_out; benchmarks/results only with ``--update-results``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import control as ct
+import numpy as np
+
+import hinf_casadi as hc
+
+CASES = {"10k": (10e3, 2500.0, 60.0, 71.0), "20k": (20e3, 5000.0, 150.0, 178.0)}
+BAND = (100.0, 1000.0)
+FLOOR, ABOVE = 50.0, 1000.0
+TOL = 0.5
+TIME_GOAL_S = 10.0
+F_MAX = 1e5
+
+
+def dense_grid(fs: float) -> np.ndarray:
+    """Check grid, independent of the NLP's samples: log to fs/2, then fs/1000 apart."""
+    lo = np.geomspace(1.0, fs / 2, 6000)
+    hi = np.arange(fs / 2, F_MAX + fs / 1000, fs / 1000)
+    return np.unique(np.concatenate([lo, hi, [ABOVE * (1 - 1e-9), ABOVE]]))
+
+
+def k_eff_independent(K, chain, f) -> np.ndarray:
+    """K_d(e^{j w T}) x ZOH x delay x filters, K_d from python-control's Tustin."""
+    opts = {}
+    if chain.prewarp_hz:
+        opts["prewarp_frequency"] = 2 * math.pi * chain.prewarp_hz
+    Kd = ct.sample_system(K, chain.dt, method="bilinear", **opts)
+    z = np.exp(2j * math.pi * f * chain.dt)
+    num, den = (np.asarray(x, float).ravel() for x in ct.tfdata(Kd)[:2])
+    kd = np.polyval(num, z) / np.polyval(den, z)
+    T = chain.dt
+    w = 2 * math.pi * f
+    zoh = np.sinc(f * T) * np.exp(-0.5j * w * T)
+    delay = np.exp(-1j * w * T * chain.delay_samples)
+    s = 1j * w
+    filt = np.ones_like(s)
+    for flt in chain.filters():
+        b, a = ct.tfdata(ct.ss(*flt.matrices(), np.zeros((1, 1))))[:2]
+        b, a = np.asarray(b, float).ravel(), np.asarray(a, float).ravel()
+        filt = filt * np.polyval(b, s) / np.polyval(a, s)
+    return kd * zoh * delay * filt
+
+
+def worst_over_box(Ke, f, act, unc, n: int = 201) -> np.ndarray:
+    """Brute-force min over the edges of the box of Re Z_a with K_eff (N s/m)."""
+    s = 2j * math.pi * f
+    t = np.linspace(-1.0, 1.0, n)
+    pts = np.concatenate([np.stack([t, -np.ones(n)], 1), np.stack([t, np.ones(n)], 1),
+                          np.stack([-np.ones(n), t], 1), np.stack([np.ones(n), t], 1)])
+    out = np.full(f.shape, np.inf)
+    for dk, dc in pts:
+        k = act.stiffness + dk * unc.stiffness
+        c = act.damping + dc * unc.damping
+        z = (act.mass * s * (Ke * s * s + c * s + k) / (act.mass * s * s + c * s + k)).real
+        out = np.minimum(out, z)
+    return out
+
+
+def check(design, act, unc) -> dict:
+    """In-band damping and deficits of the implemented loop, recomputed independently."""
+    chain = design.dsp
+    f = dense_grid(chain.fs)
+    worst = worst_over_box(k_eff_independent(design.controller, chain, f), f, act, unc)
+    fb = np.geomspace(*BAND, 3000)
+    band = worst_over_box(k_eff_independent(design.controller, chain, fb), fb, act, unc)
+    deficit = np.maximum(0.0, -worst)
+    below, above = f < ABOVE, f >= ABOVE
+    return {"added_damping_ns_per_m": float(band.min()),
+            "band_min_at_hz": float(fb[int(np.argmin(band))]),
+            "deficit_below_ns_per_m": float(deficit[below].max()),
+            "deficit_above_ns_per_m": float(deficit[above].max()),
+            "deficit_above_at_hz": float(f[above][int(np.argmax(deficit[above]))]),
+            "grid_points": int(f.size), "grid_max_hz": float(f.max())}
+
+
+def design_for(plant, chain, order: int, seed: int = 0):
+    t0 = time.perf_counter()
+    try:
+        d = hc.synthesize(plant, order=order, seed=seed,
+                          objective=hc.AddedDamping(BAND),
+                          constraints=[hc.Passivity(structure_damping_ns_per_m=FLOOR,
+                                                    above_hz=ABOVE)],
+                          dsp=chain)
+        status = "ok"
+    except hc.SynthesisError as exc:
+        d, status = exc.best, f"SynthesisError: {exc}"
+    return d, time.perf_counter() - t0, status
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--orders", default="2,4,6")
+    ap.add_argument("--cases", default="10k,20k")
+    ap.add_argument("--out", default="./bench_out")
+    ap.add_argument("--update-results", action="store_true",
+                    help="write into benchmarks/results instead of --out")
+    ap.add_argument("--no-warmup", action="store_true",
+                    help="skip the untimed warm-up design per order (compile included)")
+    args = ap.parse_args(argv)
+    out = Path(__file__).resolve().parent / "results" if args.update_results \
+        else Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    orders = [int(x) for x in args.orders.split(",")]
+    cases = [c.strip() for c in args.cases.split(",")]
+    act = hc.ProofMassActuator.paper()
+    vs = hc.VirtualStructure.paper()
+    unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
+    plant = hc.generalized_plant(act, vs, unc)
+    chains = {c: hc.Sampled(CASES[c][0], 1, antialias=hc.Butterworth(4, cutoff_hz=CASES[c][1]),
+                            filter_position="output") for c in cases}
+    if not args.no_warmup:
+        for order in orders:       # compiles each structure's NLP (disk cache), untimed
+            design_for(plant, chains[cases[0]], order)
+    rows = []
+    for c in cases:
+        fs, fc, goal, lp = CASES[c]
+        for order in orders:
+            d, wall, status = design_for(plant, chains[c], order)
+            row = {"case": c, "fs_hz": fs, "cutoff_hz": fc, "order": order, "status": status,
+                   "time_s": wall, "goal_ns_per_m": goal, "lp_limit_ns_per_m": lp}
+            if d is not None:
+                row.update(check(d, act, unc))
+                row["reported"] = [r.summary() for r in d.requirements]
+                row["fraction_of_lp"] = row["added_damping_ns_per_m"] / lp
+                row["meets_damping"] = row["added_damping_ns_per_m"] >= goal
+                row["meets_deficit"] = (row["deficit_below_ns_per_m"] <= TOL + 1e-9
+                                        and row["deficit_above_ns_per_m"] <= FLOOR + 1e-9)
+                row["meets_time"] = wall <= TIME_GOAL_S
+                row["controller"] = {k: np.asarray(getattr(d.controller, k)).tolist()
+                                     for k in ("A", "B", "C", "D")}
+            rows.append(row)
+            print(f"{c} order {order}: {row.get('added_damping_ns_per_m', math.nan):.2f} N s/m "
+                  f"(goal {goal:g}, LP {lp:g}), deficit < 1 kHz "
+                  f"{row.get('deficit_below_ns_per_m', math.nan):.3f}, > 1 kHz "
+                  f"{row.get('deficit_above_ns_per_m', math.nan):.2f}, {wall:.1f} s, {status}",
+                  flush=True)
+    meta = {"python": sys.version.split()[0], "hinf_casadi": hc.__version__,
+            "threads": os.environ.get("OPENBLAS_NUM_THREADS"), "band_hz": BAND,
+            "floor_ns_per_m": FLOOR, "above_hz": ABOVE, "tol_ns_per_m": TOL,
+            "box": "+-50 % of k0 and c0", "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                                     time.gmtime())}
+    (out / "dsp_design.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    lines = ["| chain | order | in-band (N s/m) | goal | % of LP | deficit < 1 kHz | "
+             "deficit > 1 kHz | time (s) |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "added_damping_ns_per_m" not in r:
+            lines.append(f"| {r['case']} | {r['order']} | failed | | | | | {r['time_s']:.1f} |")
+            continue
+        lines.append(f"| {r['case']} | {r['order']} | {r['added_damping_ns_per_m']:.2f} | "
+                     f"{r['goal_ns_per_m']:g} | {100 * r['fraction_of_lp']:.0f} % | "
+                     f"{r['deficit_below_ns_per_m']:.3f} | {r['deficit_above_ns_per_m']:.2f} | "
+                     f"{r['time_s']:.1f} |")
+    (out / "dsp_design.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {out / 'dsp_design.json'}, {out / 'dsp_design.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
