@@ -20,6 +20,10 @@ Goals (the issue): at 10 kHz, order <= 6: >= 60 N s/m in band, deficit <= 0.5 be
 1 kHz and <= 50 above, design time <= 10 s; at 20 kHz: >= 150 N s/m. The LP limits of
 the issue for reference: ~71 (10 kHz) and ~178 N s/m (20 kHz).
 
+Orders are chained: order k also starts from the order k - 2 design (``init=``; the
+engine never returns worse than its init), as a user would; ``--no-chain`` runs each
+order from the chain templates alone. The time is that of the one call.
+
 Timing: one untimed warm-up design per order (it compiles the NLP of that structure
 into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,
 deterministic). Output: ``dsp_design.json`` and ``dsp_design.md`` in ``--out``
@@ -110,10 +114,11 @@ def check(design, act, unc) -> dict:
             "grid_points": int(f.size), "grid_max_hz": float(f.max())}
 
 
-def design_for(plant, chain, order: int, seed: int = 0):
+def design_for(plant, chain, order: int, seed: int = 0, init=None):
     t0 = time.perf_counter()
+    extra = {} if init is None else {"init": init}
     try:
-        d = hc.synthesize(plant, order=order, seed=seed,
+        d = hc.synthesize(plant, order=order, seed=seed, **extra,
                           objective=hc.AddedDamping(BAND),
                           constraints=[hc.Passivity(structure_damping_ns_per_m=FLOOR,
                                                     above_hz=ABOVE)],
@@ -131,6 +136,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="./bench_out")
     ap.add_argument("--update-results", action="store_true",
                     help="write into benchmarks/results instead of --out")
+    ap.add_argument("--no-chain", action="store_true",
+                    help="design every order from the chain templates only (default: order k "
+                    "also starts from the order k - 2 design, init=, never worse than it)")
     ap.add_argument("--no-warmup", action="store_true",
                     help="skip the untimed warm-up design per order (compile included)")
     args = ap.parse_args(argv)
@@ -151,10 +159,14 @@ def main(argv=None) -> int:
     rows = []
     for c in cases:
         fs, fc, goal, lp = CASES[c]
+        prev = None
         for order in orders:
-            d, wall, status = design_for(plant, chains[c], order)
+            init = None if args.no_chain or prev is None else prev.controller
+            d, wall, status = design_for(plant, chains[c], order, init=init)
+            prev = d if d is not None else prev
             row = {"case": c, "fs_hz": fs, "cutoff_hz": fc, "order": order, "status": status,
-                   "time_s": wall, "goal_ns_per_m": goal, "lp_limit_ns_per_m": lp}
+                   "time_s": wall, "goal_ns_per_m": goal, "lp_limit_ns_per_m": lp,
+                   "init": None if init is None else "the previous order's design"}
             if d is not None:
                 row.update(check(d, act, unc))
                 row["reported"] = [r.summary() for r in d.requirements]

@@ -195,7 +195,27 @@ def effective_response(K, frequency_hz, dsp=None) -> np.ndarray:
 
 
 def worst_impedance(K, actuator, uncertainty, frequency_hz, dsp=None, box: float = 1.0):
-    """(nominal, worst over the box, worst point) of Re Z_a,impl in N s/m (exact per f)."""
+    """(nominal, worst over the box, worst point) of Re Z_a,impl in N s/m (exact per f).
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        The continuous prototype (SISO).
+    actuator : ProofMassActuator
+    uncertainty : ActuatorUncertainty
+    frequency_hz : array_like
+        Absolute frequencies (Hz, > 0).
+    dsp : Sampled, optional
+        The chain (None: the continuous impedance).
+    box : float
+        Box scaling (0: the nominal actuator only).
+
+    Returns
+    -------
+    nominal, worst : numpy.ndarray
+    worst_point : numpy.ndarray
+        (Delta_k, Delta_c) of the minimum, shape (nf, 2).
+    """
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     ev = _Impedance(K, actuator, uncertainty, dsp)
     nominal = ev.nominal(f)
@@ -208,7 +228,20 @@ def worst_impedance(K, actuator, uncertainty, frequency_hz, dsp=None, box: float
 
 def floor_ns_per_m(frequency_hz, structure_damping_ns_per_m: float = 0.0,
                    above_hz: float | None = None) -> np.ndarray:
-    """floor(f) = max(allowed(f), FLOOR_TOL_NS_PER_M) (module docstring), N s/m."""
+    """floor(f) = max(allowed(f), FLOOR_TOL_NS_PER_M) (module docstring), N s/m.
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+    structure_damping_ns_per_m : float
+        Allowed deficit at f >= ``above_hz``.
+    above_hz : float or None
+        None: the allowed deficit applies at every frequency.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
     f = np.asarray(frequency_hz, dtype=float)
     d = float(structure_damping_ns_per_m)
     allowed = np.full(f.shape, d) if above_hz is None else np.where(f >= above_hz, d, 0.0)
