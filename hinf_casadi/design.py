@@ -64,6 +64,15 @@ class Design(Result):
         For a requirement-based design (``synthesize(..., objective=...,
         constraints=...)``): each requirement re-checked by its independent
         exact computation (name, value, bound, met); the objective first.
+    dsp : Sampled or None
+        The DSP chain the design was made for (``synthesize(..., dsp=...)``), as
+        ``Sampled.for_design()``: the controller is the continuous Tustin prototype of
+        the DSP's K_d, and :func:`hinf_casadi.implement` applies this chain. ``None``:
+        a continuous-time design.
+    structure_damping : tuple or None
+        With a chain: the floor of its ``Passivity`` requirement, ``(N s/m, above Hz or
+        None)`` -- the driving-point damping the structure is assumed to bring, which
+        :func:`hinf_casadi.implement` certifies against by default. ``None``: no floor.
     """
 
     controller: ct.StateSpace
@@ -82,6 +91,8 @@ class Design(Result):
     settings: dict = field(default_factory=dict)
     warnings: tuple = ()
     requirements: tuple = ()
+    dsp: object = None
+    structure_damping: tuple | None = None
 
     _plotter = "plot_controller_bode"
 
