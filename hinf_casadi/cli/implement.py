@@ -85,7 +85,7 @@ def add_parser(subparsers, parents=()):
                    help="phase accuracy of a measured FRF (degrees) for the deficit check")
     p.add_argument("--structure-damping", type=float, default=None, metavar="NS_PER_M",
                    help="the floor of the sampled-passivity verdict: driving-point damping "
-                   "(N s/m) the structure is assumed to bring (default: the design's floor, else 0)")
+                   "(N s/m) the structure brings (default: the design's floor, else 0)")
     p.add_argument("--floor-above", type=float, metavar="HZ",
                    help="the floor applies above this frequency only (default: everywhere)")
     p.add_argument("--quantize", action="append", choices=("q15", "q31"),
