@@ -19,7 +19,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 def test_every_example_is_covered():
     assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == [
-        "paper_design.toml", "passive_order2.toml", "sweep_weights.toml"]
+        "dsp_design.toml", "paper_design.toml", "passive_order2.toml", "sweep_weights.toml"]
 
 
 def test_paper_example_restates_the_defaults(tmp_path, capsys):
