@@ -15,8 +15,7 @@ function of theta:
 * **passivity** (beta): at a sample frequency, L >= 0 at the four corners of the
   box scaled by beta (L is affine in (dk, dc), so the corners decide), plus the
   exact limits w -> 0 (L -> K'(0) k + (m0 - K(0)) c) and w -> inf
-  (L -> m0 C_K B_K + (m0 - D_K) c), all normalized by m0 c0, and D_K >= 0 (as
-  s -> infinity Z_a -> D_K s: a negative feed-through is an active negative mass);
+  (L -> m0 C_K B_K + (m0 - D_K) c), all normalized by m0 c0;
 * **added damping** (d, N s/m): Re Z_a(j w_i; dk_i, dc_i) >= d at sample pairs of a
   frequency and a box point (refined where the exact worst case lies), normalized
   by ``dref``;
@@ -132,8 +131,10 @@ def passivity_rows(st, theta, wl, bl, w_scaled, beta, act):
 
 
 def limit_rows(st, theta, wl, bl, beta, act):
-    """The w -> 0 and w -> inf passivity limits at the four corners (8 rows, >= 0), and
-    D_K >= 0 (a negative feed-through is an active negative mass at s -> inf)."""
+    """The w -> 0 and w -> inf passivity limits at the four corners (8 rows, >= 0).
+
+    D_K >= 0 is the separate :func:`feedthrough_row` (one row, only when the
+    controller has a feed-through)."""
     Ak, Bk, Ck, Dk = realization(st, theta, wl, bl, zeros=ca.SX.zeros)
     g, w0 = act["gain"], act["w0"]
     m0, k0, c0 = act["m0"], act["k0"], act["c0"]
@@ -151,7 +152,6 @@ def limit_rows(st, theta, wl, bl, beta, act):
         c = c0 + beta * sc * act["ce_pas"]
         out.append((k_slope * k + (m0 - k_dc) * c) / (m0 * c0))
         out.append((m0 * cb + (m0 - g * d) * c) / (m0 * c0))
-    out.append(g * d / m0)    # D_K / m0 >= 0: passive as s -> infinity
     return out
 
 
