@@ -171,7 +171,7 @@ def test_order_one_keeps_the_init_exactly_when_nothing_improves():
     plant = cd.plant("HE1")
     d0 = _design(plant, 0)
     d1 = _design(plant, 1, init=d0.controller, starts=1, restarts=0, max_refinements=0,
-                 ipopt={"max_iter": 1})
+                 ipopt={"max_iter": 1}, chain=False)
     assert d1.settings["chosen"].startswith("init") and d1.controller.nstates == 1
     for s in 1j * np.logspace(-3, 3, 13):
         assert np.allclose(d1.controller(s), d0.controller(s), rtol=1e-12, atol=0.0)

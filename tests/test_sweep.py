@@ -220,13 +220,14 @@ def test_failed_points_are_rows_and_the_sweep_goes_on():
     q_check = SweepCheck("q", fail_on_q064, ("q_check",))
     # IPOPT stopped after one iteration fails order 1; full order refuses the options
     res = sweep({"order": [1, None]},
-                base={"options": {"ipopt": {"max_iter": 1}, "starts": 1, "restarts": 0}},
+                base={"options": {"ipopt": {"max_iter": 1}, "starts": 1, "restarts": 0,
+                                  "chain": False}},
                 checks=(q_check,), progress=False)
     assert [(r["order"], r["status"]) for r in res.rows] == [(1, "synthesis_failed"),
                                                              (None, "invalid")]
     assert res.rows[0]["solver_status"] == "Maximum_Iterations_Exceeded"
     assert res.rows[0]["error"].startswith("SynthesisError: fixed-order synthesis (order 1)")
-    assert "unknown option(s) ['ipopt', 'restarts', 'starts']" in res.rows[1]["error"]
+    assert "unknown option(s) ['chain', 'ipopt', 'restarts', 'starts']" in res.rows[1]["error"]
     assert math.isnan(res.rows[0]["gamma"]) and math.isnan(res.rows[0]["q_check"])
     assert res.failed == res.rows and res.ok == []
     # a check that raises: the design's figures stay, the check's columns are NaN

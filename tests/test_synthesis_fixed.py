@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import control as ct
 import numpy as np
@@ -121,8 +122,9 @@ def test_full_order_bound_stops_the_search(plant2):
 
 
 #: (certified gamma, gamma_claimed, IPOPT iterations) of the Controller 2 plant, seed 0,
-#: default options, recorded before the refactoring of the fixed-order internals: a
-#: change of these numbers is a change of the algorithm (or of the platform's LAPACK).
+#: default options but ``chain=False``, recorded before the refactoring of the fixed-order
+#: internals: a change of these numbers is a change of the algorithm (or of the platform's
+#: LAPACK).
 #: Order 4's iterations: 23 with the spectral-abscissa callback, 12 with the compiled
 #: engine's stability guard (2026-12-19; gamma and gamma_claimed equal to 1e-11)
 PINNED_CONTROLLER2 = {
@@ -143,13 +145,59 @@ def test_paper_plant_results_are_pinned(plant2, order):
     HinfCasadiWarning may be issued (pytest turns it into an error).
     """
     gamma, claimed, iterations = PINNED_CONTROLLER2[order]
-    d = fixed_order_synthesis(plant2, order, seed=0)
+    # chain=False: the pinned numbers are the search of one order (the chained default
+    # returns the padded order-1 design at orders 2 and 4, test_order_chain_is_monotone)
+    d = fixed_order_synthesis(plant2, order, seed=0, chain=False)
     assert d.gamma == pytest.approx(gamma, rel=1e-9)
     assert d.gamma_claimed == pytest.approx(claimed, rel=1e-9)
     # the IPOPT path depends on the BLAS/LAPACK build (a fresh install on 2026-12-17 took 19
     # iterations at order 4 where the recorded run took 23, with gamma equal to 1e-9)
     assert abs(d.iterations - iterations) <= max(5, 0.3 * iterations)
     assert d.warnings == () and d.solver_status == "Solve_Succeeded"
+
+
+def _compleib(name):
+    from _designs import compleib_data
+
+    return compleib_data().plant(name)
+
+
+@pytest.mark.parametrize("name", ["AC2", "HE1"])
+def test_order_chain_is_monotone(name):
+    """Certified gamma of order k <= order k-1 (k = 1, 2), by construction (``chain``).
+
+    Each design is re-certified here by hinf_norm of its closed loop; the
+    order-k design has exactly k states. The tolerance is the certificates'
+    rtol (1e-6): order k may return the padded order-(k-1) controller, whose
+    transfer function is the same.
+    """
+    plant = _compleib(name)
+    gammas = []
+    for k in (0, 1, 2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", hc.HinfCasadiWarning)   # singular-plant notes
+            d = fixed_order_synthesis(plant, k, seed=0)
+        assert d.controller.nstates == k and d.stable
+        g, _ = hc.hinf_norm(plant.closed_loop(d.controller))
+        assert g == pytest.approx(d.gamma, rel=1e-6)
+        gammas.append(g)
+    for k in (1, 2):
+        assert gammas[k] <= gammas[k - 1] * (1 + 2e-6), gammas
+
+
+def test_order_chain_at_the_bound_returns_the_padded_design(plant2):
+    """Order 1 on the Controller 2 plant is at the full-order bound: order 2 (chained) returns
+    it padded with an uncoupled state, without running a start of its own."""
+    d1 = fixed_order_synthesis(plant2, 1, seed=0)
+    d2 = fixed_order_synthesis(plant2, 2, seed=0)
+    assert d2.controller.nstates == 2
+    assert d2.gamma <= d1.gamma * (1 + 1e-6)
+    assert d2.settings["chosen"].startswith("the order-1 design, padded")
+    assert d2.iterations == 0
+    f = np.geomspace(1.0, 1e5, 200) * 2 * np.pi
+    r1 = ct.frequency_response(d1.controller, f).frdata
+    r2 = ct.frequency_response(d2.controller, f).frdata
+    np.testing.assert_allclose(r2, r1, rtol=1e-9)
 
 
 def test_static_gain_on_paper_plant_warns_certificate_above_bound():
@@ -220,7 +268,8 @@ def test_time_limit_cutting_the_search_warns():
     """A time_limit that stops the search before its planned starts is reported."""
     plant = hc.paper.reference_plant("ncf_unstable")
     with pytest.warns(hc.HinfCasadiWarning, match="time_limit"):
-        d = fixed_order_synthesis(plant, 1, seed=0, exit_rtol=0.0, time_limit=1e-9)
+        d = fixed_order_synthesis(plant, 1, seed=0, exit_rtol=0.0, time_limit=1e-9,
+                                  chain=False)
     assert len(d.settings["starts"]) == 1
     assert any("time_limit" in w for w in d.warnings)
 
@@ -338,7 +387,7 @@ def test_ipopt_status_reported_on_failure():
     plant = hc.paper.reference_plant("ncf_unstable")
     with pytest.raises(hc.SynthesisError) as exc:
         fixed_order_synthesis(plant, 1, seed=0, restarts=0, starts=1,
-                              ipopt={"max_iter": 1})
+                              ipopt={"max_iter": 1}, chain=False)
     assert "Maximum_Iterations_Exceeded" in exc.value.status
     best = exc.value.best
     assert best is None or (best.stable and math.isfinite(best.gamma))

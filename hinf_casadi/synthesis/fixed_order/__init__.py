@@ -18,29 +18,29 @@ Formulation (details in :mod:`.nlp` and :mod:`.params`):
   G11 + G12 K (I - G22 K)^-1 G21 computed from the plant's *numerically
   precomputed* frequency response (cheap, accurate even when the plant is
   stiff);
-* stability is part of the NLP: the closed-loop spectral abscissa is a
-  constraint evaluated exactly (eigenvalues) at every iterate, and its domain
-  is the stable set, so IPOPT never accepts an unstable iterate (a
-  frequency-only formulation can converge to an unstable loop); an unstable
-  start is first stabilized by minimizing the spectral abscissa;
+* stability is part of the NLP without any eigenvalue callback: an exact test
+  (Cayley transform of the closed loop in coordinates normalized at the solve's
+  start, repeated squaring) is part of the objective, 0 on the stable set and NaN
+  outside it, so IPOPT cuts back every step to an unstable point and never
+  accepts an unstable iterate (a frequency-only formulation can converge to an
+  unstable loop); an unstable start is first stabilized by minimizing the
+  spectral abscissa (BFGS, outside IPOPT);
 * MIMO plants: the same section bank with *full* B_K, C_K and D_K (one entry of
   each section's B normalized; :mod:`.params`), i.e. a real block-diagonal
   (modal-like, one 2x2 companion block per pole pair) A_K: each block's poles
   are well conditioned in its two coefficients, the similarity freedom of a full
   (A, B, C) is removed, and real/complex pairs share one chart. For a channel
   w -> z with min(m1, p1) > 2 the principal minors (2^m - 1 determinants) are
-  replaced by sigma_max(T(j w_i))^2 <= t from an SVD (callbacks in :mod:`.nlp`
-  with exact first and second derivatives where sigma_max is simple). For every
-  MIMO controller (nu ny > 1, any channel size) the rows are sigma_max(T(j w_i))^2
-  taken directly in the controller's coordinates: for a static gain in D_K
-  (T(K + E) = T + L E R + L E N E R, :class:`~.nlp._StaticSigma`), for k > 0
-  states through K(j w) and its first and second derivatives in the section
-  coordinates (2 nu ny entries per sample, :class:`~.nlp._DirectSigma`), and the
-  w = inf row through D_K alone. The cost per iteration scales with the channel
-  sizes, the number of samples and of controller coordinates, not with a
-  symbolic complex solve of size ny or a Jacobian of every entry of T (COMPleib
-  order 2, Hessian per IPOPT iteration: HE4 582 -> 19 ms, AC15 27 -> 2.6 ms; order
-  0, AC8 25 -> 1.8 ms). SISO controllers keep the principal minors;
+  replaced by sampled directions t - |T(j w_i) v_i|^2 >= 0 (v_i the leading
+  singular vector at the solve's start, re-aimed by the refinement);
+* **compiled**: every row, the objective and their derivatives are CasADi
+  expressions, code-generated and compiled once per problem structure into a
+  disk cache (:mod:`.compiled`; CasADi's virtual machine while a compile runs, or
+  when no C compiler exists, with a warning), so no Python runs inside IPOPT's
+  iterations;
+* **monotone in the order** (``chain``, default): order k has the order-(k-1)
+  design, padded with an exactly uncoupled state, among its candidates, so its
+  certified gamma (or requirement value) is never worse;
 * singular plants (D12 or D21 rank deficient, e.g. most of COMPleib): no Riccati
   bisection (there is no solution at any level), starts from SB10AD on
   regularizations (the levels multiply the regularized plant's Riccati
@@ -71,7 +71,7 @@ closed-loop spectral abscissa.
 
 Modules: :mod:`.search` (options, per-plant cache, starts, entry point),
 :mod:`.solve` (one start: IPOPT, refinement, certificate), :mod:`.nlp` (the
-CasADi NLP and its spectral-abscissa callback), :mod:`.params` (section
+CasADi NLP), :mod:`.compiled` (code generation, disk cache, fallback), :mod:`.params` (section
 parametrization), :mod:`.freq` (plant frequency data), :mod:`.starts`
 (full-order controllers and their truncations).
 

@@ -141,14 +141,49 @@ def _generate(problem: dict, name: str, opts: dict, folder: Path) -> Path:
     return tmp / f"{name}.c"
 
 
+#: a compile lock older than this (s) is taken over (its process died)
+LOCK_STALE_S = 900.0
+
+
+def _lock_path(target: Path) -> Path:
+    return target.with_name(f".lock-{target.name}")
+
+
+def _take_lock(target: Path) -> bool:
+    """Claim the right to compile ``target`` (one process per library on the machine).
+
+    False when another process holds a fresh lock: that process compiles it, and
+    this one waits on the virtual machine until the library appears.
+    """
+    lock = _lock_path(target)
+    for _attempt in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                age = time.time() - lock.stat().st_mtime
+            except FileNotFoundError:
+                continue
+            if age < LOCK_STALE_S:
+                return False
+            lock.unlink(missing_ok=True)
+            continue
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        return True
+    return False
+
+
 def _compile_command(cc: str, src: Path, target: Path) -> list:
-    """A shell command: compile ``src`` to a temporary file, rename it to ``target``."""
+    """A shell command: compile ``src`` to a temporary file, rename it to ``target``, then
+    release the compile lock."""
     part = target.with_name(f".part-{os.getpid()}-{target.name}")
     nice = ["nice", "-n", "10"] if shutil.which("nice") else []
     cmd = " ".join(shlex.quote(str(a)) for a in (*nice, cc, *COMPILE_FLAGS, src, "-o", part,
                                                   "-lm"))
     return ["sh", "-c", f"{cmd} && mv -f {shlex.quote(str(part))} {shlex.quote(str(target))}; "
-            f"rc=$?; rm -rf {shlex.quote(str(src.parent))}; exit $rc"]
+            f"rc=$?; rm -rf {shlex.quote(str(src.parent))}; "
+            f"rm -f {shlex.quote(str(part))} {shlex.quote(str(_lock_path(target)))}; exit $rc"]
 
 
 def _start_next() -> None:
@@ -279,7 +314,14 @@ def compiled_nlpsol(name: str, problem: dict, opts: dict, structure: str,
                        "slower)")
         return CompiledSolvers(name, problem, opts, variants, None)
     path = cache_dir() / f"{name}-{_digest(structure, cc)}.so"
-    if not path.exists():
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        mine = not path.exists() and _take_lock(path)
+    except OSError as exc:
+        _warn_once(f"the cache folder {path.parent} is not writable ({exc}): the fixed-order "
+                   "NLP runs on CasADi's virtual machine (same results, slower)")
+        return CompiledSolvers(name, problem, opts, variants, None)
+    if mine:
         try:
             t0 = time.perf_counter()
             src = _generate(problem, name, opts, path.parent)
@@ -297,6 +339,7 @@ def compiled_nlpsol(name: str, problem: dict, opts: dict, structure: str,
                 _QUEUE.append((cmd, path))
                 _start_next()
         except (RuntimeError, OSError) as exc:
+            _lock_path(path).unlink(missing_ok=True)
             _warn_once("the fixed-order NLP could not be compiled "
                        f"({type(exc).__name__}: {str(exc).strip()[:300]}); it runs on CasADi's "
                        "virtual machine instead (same results, slower)")

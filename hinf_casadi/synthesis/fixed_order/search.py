@@ -118,6 +118,18 @@ class FixedOrderOptions:
         stable, to stabilize). The default switches to ``"only"`` for gains
         with more than :data:`NONSMOOTH_ONLY_GAINS` entries. ``False``: IPOPT
         alone.
+    chain : bool
+        Monotone in the order by construction (default True): a design of order
+        k > 0 first obtains the design of order k - 1 with the same seed, options
+        and requirements (itself chained; cached per plant object, so a sweep of
+        orders 0, 1, ..., k computes each order once) and has it, padded with one
+        exactly uncoupled state (zero output matrix: the same transfer function,
+        certified gamma and requirement values), among its candidates. So the
+        certified gamma of order k is never above that of order k - 1 (up to the
+        certificate's ``rtol``), and a requirement design of order k is never
+        worse than that of order k - 1. When the padded design is already at the
+        full-order lower bound, no start of order k runs. ``False``: order k
+        alone (faster for a single high order; no such guarantee).
     """
 
     strictly_proper: bool = False
@@ -137,6 +149,7 @@ class FixedOrderOptions:
     warm_start: bool = True
     time_limit: float | None = None
     nonsmooth: bool | str = True
+    chain: bool = True
 
     @classmethod
     def from_kwargs(cls, options: dict) -> FixedOrderOptions:
@@ -152,6 +165,8 @@ class FixedOrderOptions:
             raise ParameterError(f"strictly_proper = {o.strictly_proper!r}; allowed: True/False")
         if not isinstance(o.warm_start, (bool, np.bool_)):
             raise ParameterError(f"warm_start = {o.warm_start!r}; allowed: True/False")
+        if not isinstance(o.chain, (bool, np.bool_)):
+            raise ParameterError(f"chain = {o.chain!r}; allowed: True/False")
         if not (isinstance(o.nonsmooth, (bool, np.bool_)) or o.nonsmooth == "only"):
             raise ParameterError(f"nonsmooth = {o.nonsmooth!r}; allowed: True, False or "
                                  "'only'")
@@ -372,8 +387,12 @@ REQUIREMENT_IPOPT = {"hessian_approximation": "limited-memory"}
 def _small_sections(n: int, prob: Problem, K0: ct.StateSpace,
                     gain: float = 1e-6) -> ct.StateSpace:
     """n states of sections with gains ``gain`` times K0's at 10x the plant's fastest pole
-    (``gain = 0``: output matrix exactly zero, so K0 + sections has K0's transfer function)."""
+    (``gain = 0``: output matrix exactly zero, so K0 + sections has K0's transfer function).
+
+    With ``max_pole_hz`` the sections' poles stay below half of that bound."""
     w_hi = 10.0 * prob.pf.wmax * prob.scaling.time_scale
+    if prob.opts.max_pole_hz is not None:
+        w_hi = min(w_hi, 0.5 * 2 * math.pi * prob.opts.max_pole_hz / 2.0 ** max(n // 2 - 1, 0))
     g = gain * max(float(np.max(np.abs(ct.frequency_response(K0, [w_hi]).magnitude))),
                    1e-300)
     ny, nu = K0.ninputs, K0.noutputs
@@ -534,6 +553,7 @@ class _Setup:
     gamma_lb: float         # full-order lower bound, 0 if none
     notes: tuple = ()       # per-plant fallbacks (recorded on every call)
     starts: dict = field(default_factory=dict)   # (order, seed, strictly_proper) -> _StartSet
+    chained: dict = field(default_factory=dict)  # (order, seed, options, goals) -> Design/None
 
 
 _SETUPS = LRUCache(8)
@@ -678,8 +698,9 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
     plant) has the controller's parallel-section coordinates and the level
     t = gamma^2 as variables; the performance is sigma_max(T(j w_i))^2 <= t
     at adaptively refined sample frequencies (principal minors of
-    t I - T^H T), and closed-loop stability is a constraint on the spectral
-    abscissa whose domain is the stable set (no iterate is unstable). The
+    t I - T^H T), and closed-loop stability is an exact test whose domain is the
+    stable set (no iterate is unstable; no Python callback in IPOPT's loop). With
+    ``chain`` (default) order k is never worse than order k - 1. The
     result is certified by :func:`~hinf_casadi.hinf_norm` on the original
     plant; see the module docstring for the formulation and references.
 
@@ -765,6 +786,7 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
     order = v.integer("order", order, 0, plant.nstates)
     seed = 0 if seed is None else v.integer("seed", seed, 0, None)
     given_objective = objective is not None
+    asked = (objective, tuple(constraints))     # as given (the chain repeats the call)
     objective, constraints, req_opts = split_requirements(objective, constraints)
     for name, val in req_opts.items():
         if name in options and options[name] != val:
@@ -781,6 +803,14 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
     if not targets.default:
         prob.targets, prob.goal_spec = targets, targets.spec
         prob.exit_level = 0.0        # the gamma bound says nothing about other goals
+    if opts.chain and order > (1 if opts.strictly_proper else 0):
+        _chain(prob, su, int(seed), *asked, options)
+    if prob.lower_exact is not None and prob.targets is None and prob.exit_level > 0:
+        low = _lower_candidate(prob)
+        if low is not None and low.gamma <= prob.exit_level:
+            # the padded lower order is at the full-order lower bound: nothing to improve
+            return _finish(prob, targets, constraints, given_objective,
+                           _result(prob, [], int(seed)))
     starts, rng = _cached_starts(prob, su, int(seed))
     prob.init_start = next((s_ for s_ in starts if s_.label == "init"), None)
     if prob.targets is not None:
@@ -804,12 +834,18 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
         cands = _run(prob, _plan(prob, starts, rng))
         if mode != "off":
             cands += _polish(prob, cands)
-    d = _result(prob, cands, int(seed))
+    return _finish(prob, targets, constraints, given_objective, _result(prob, cands, int(seed)))
+
+
+def _finish(prob: Problem, targets: Targets, constraints, given_objective: bool,
+            d: Design) -> Design:
+    """The re-check of the requirements the plain engine enforces through its options."""
+    order = prob.order
     if targets.default and (constraints or given_objective):
         # requirements the plain engine enforces through its options: re-check them too
         from ..requirements import check_requirements
 
-        res = check_requirements(d.controller, plant, targets.objective, constraints)
+        res = check_requirements(d.controller, prob.plant, targets.objective, constraints)
         missed = [r for r in res if not r.met]
         d = dataclasses.replace(d, requirements=res)
         if missed:
@@ -818,6 +854,65 @@ def fixed_order_synthesis(plant: GeneralizedPlant, order: int, seed: int | None 
                 "requirements: " + "; ".join(r.summary() for r in missed), status=d.solver_status,
                 best=d)
     return d
+
+
+def _chain(prob: Problem, su: _Setup, seed: int, objective, constraints, options: dict):
+    """The order-(k-1) design of the same call (cached per plant), padded exactly to order k
+    with one uncoupled state, as ``prob.lower_exact`` (``None`` when order k - 1 fails)."""
+    import warnings
+
+    from ...exceptions import HinfCasadiWarning
+
+    lower_opts = {k_: val for k_, val in options.items() if k_ != "init"}
+    key = (prob.order - 1, seed, repr(sorted(lower_opts.items())), repr(objective),
+           repr(tuple(constraints)))
+    if key not in su.chained:
+        try:
+            with warnings.catch_warnings():
+                # the order-(k-1) call's own notes belong to that call
+                warnings.simplefilter("ignore", HinfCasadiWarning)
+                d = fixed_order_synthesis(prob.plant, prob.order - 1, seed, objective=objective,
+                                          constraints=constraints, **lower_opts)
+        except SynthesisError:
+            d = None
+        su.chained[key] = d
+    d = su.chained[key]
+    if d is None or not (d.stable and math.isfinite(d.gamma)):
+        return
+    K0 = d.controller
+    prob.lower_design = d
+    prob.lower_exact = ct.parallel(K0, _padding_state(prob, K0))
+
+
+def _padding_state(prob: Problem, K0: ct.StateSpace) -> ct.StateSpace:
+    """One state with a zero output matrix (K0 + it has K0's transfer function), its real pole
+    at the geometric middle of the plant's frequency range (below half of ``max_pole_hz``):
+    inside the band any implementation samples, never a fast pole a DSP cannot represent."""
+    ts = prob.scaling.time_scale
+    w = math.sqrt(prob.pf.wmin * prob.pf.wmax) * ts
+    if prob.opts.max_pole_hz is not None:
+        w = min(w, 0.5 * 2 * math.pi * prob.opts.max_pole_hz)
+    ny, nu = K0.ninputs, K0.noutputs
+    return ct.ss([[-w]], np.full((1, ny), w), np.zeros((nu, 1)), np.zeros((nu, ny)))
+
+
+def _lower_candidate(prob: Problem) -> Candidate | None:
+    """The padded order-(k-1) design (:func:`_chain`) as a certified candidate, or None."""
+    K = prob.lower_exact
+    if K is None:
+        return None
+    cert = prob.certify_controller(_named(prob, K))
+    if not (cert.ok and cert.stable):
+        return None
+    st = structure_for(prob.order, prob.scaled.ncon, prob.scaled.nmeas,
+                       prob.opts.strictly_proper)
+    return Candidate.from_certificate(
+        cert, theta=np.zeros(st.ntheta), omegas=np.ones(st.nsec), betas=np.ones(st.nsec),
+        st=st, gamma_nlp=prob.lower_design.gamma_claimed,
+        status=f"order-{prob.order - 1} design kept ({prob.lower_design.solver_status})",
+        iterations=0, refinements=0, solves=0,
+        start=f"the order-{prob.order - 1} design, padded with an uncoupled state",
+        start_gamma=cert.gamma)
 
 
 def _problem(plant: GeneralizedPlant, su: _Setup, order: int, opts: FixedOrderOptions,
@@ -1007,10 +1102,9 @@ def _settings(prob: Problem, cands: list) -> dict:
                     "y_scale": sc.y_scale.tolist()},
         "parametrization": "parallel normalized second-order sections (fixed_order.params)",
         "performance_rows": (
-            "sigma_max (callback in the controller's coordinates)"
-            if prob.scaled.ncon * prob.scaled.nmeas > 1 else "principal minors"
-            if not uses_sigma_rows(prob.scaled.nexo, prob.scaled.nperf)
-            else "sigma_max (SVD callback)"),
+            "sampled directions |T(j w) v|^2 <= t (compiled)"
+            if uses_sigma_rows(prob.scaled.nexo, prob.scaled.nperf)
+            else "principal minors of t I - T^H T (compiled)"),
         "full_order": {"gamma_est": fulls.gamma_est, "note": fulls.note,
                        "count": len(fulls.controllers)},
         "nsamples": int(prob.base.size + opts.nrefine),
@@ -1075,6 +1169,11 @@ def _result(prob: Problem, cands: list, seed: int) -> Design:
         return _requirement_result(prob, cands, settings, seed)
     ok = [c for c in cands if c.converged]
     pick = min(ok, key=lambda c: c.gamma) if ok else None
+    low = _lower_candidate(prob)
+    if low is not None and (pick is None or low.gamma < pick.gamma):
+        # order k contains the padded order k - 1 (chain): never worse than it
+        pick = low
+        settings["starts"].append(low.summary())
     kept = _init_candidate(prob, pick)
     if kept is not None:
         # order k contains the (padded) lower-order init: never return a worse controller
@@ -1195,6 +1294,9 @@ def _requirement_result(prob: Problem, cands: list, settings: dict, seed: int) -
     init_c = _init_candidate(prob, None)
     if init_c is not None:
         cands.append(init_c)
+    low = _lower_candidate(prob)
+    if low is not None:
+        cands.append(low)
     for c in cands:
         if not (c.stable and c.certified):
             continue

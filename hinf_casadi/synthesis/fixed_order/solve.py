@@ -271,6 +271,11 @@ class Problem:
     init_start : Start or None
         The user's ``init`` controller (padded to the order) in section
         coordinates: the result is never worse than it.
+    init_exact, lower_exact : control.StateSpace or None
+        The init, and the order-(k-1) design of the chain (``chain`` option), padded
+        exactly (zero-output states: the same transfer function), original units.
+    lower_design : Design or None
+        The order-(k-1) design of the chain.
     """
 
     plant: GeneralizedPlant
@@ -296,6 +301,8 @@ class Problem:
     targets: object = None
     init_start: object = None
     init_exact: object = None
+    lower_exact: object = None
+    lower_design: object = None
     stab_calls: int = 0
     stab_exhausted: bool = False
     nonsmooth_iterations: int = 0
