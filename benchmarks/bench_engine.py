@@ -168,6 +168,8 @@ def _designs(orders):
 def _one_design(kind, k, objective, constraints):
     import warnings
 
+    import numpy as np
+
     import hinf_casadi as hc
 
     plant = _paper_plant()      # fresh object: no per-plant cache
@@ -182,7 +184,9 @@ def _one_design(kind, k, objective, constraints):
         t = time.perf_counter() - t0
         row = {"kind": kind, "order": k, "time_s": t, "gamma": d.gamma,
                "iterations": d.iterations, "status": d.solver_status,
-               "chosen": str(d.settings.get("chosen"))[:120]}
+               "chosen": str(d.settings.get("chosen"))[:120],
+               "K": [np.asarray(M, dtype=float).tolist() for M in
+                     (d.controller.A, d.controller.B, d.controller.C, d.controller.D)]}
         if objective is None:
             row["gamma_ratio"] = d.gamma / _gamma_opt()
         else:
@@ -195,6 +199,28 @@ def _one_design(kind, k, objective, constraints):
     after = _cache_stats()
     row["cache"] = {key: after[key] - before.get(key, 0) for key in after}
     return row
+
+
+def worker_recheck(path):
+    """Re-check every design's controller of ``path`` (rows with "K") with this tree's
+    requirement checks (the D_K >= 0 rule of passivity included): one engine's rules for both."""
+    import control as ct
+    import numpy as np
+
+    from hinf_casadi.synthesis.requirements import check_requirements
+
+    rows = json.loads(Path(path).read_text())
+    spec = {d[0]: d for d in _designs(sorted({r["order"] for r in rows}))}
+    for r in rows:
+        if "K" not in r or r["kind"] == "hinf":
+            continue
+        _kind, _k, obj, cons = spec[r["kind"]]
+        K = ct.ss(*(np.asarray(M, dtype=float).reshape(np.shape(M)) for M in r["K"]))
+        res = check_requirements(K, _paper_plant(), obj, list(cons))
+        _emit({"design_engine": r["engine"], "kind": r["kind"], "order": r["order"],
+               "recheck_value": float(res[0].value), "recheck_met": [bool(x.met) for x in res],
+               "D_K": float(np.asarray(K.D).ravel()[0]),
+               "recheck": [x.summary() for x in res]})
 
 
 def worker_requirements(orders, hinfsyn_repeats, warmup):
@@ -406,6 +432,15 @@ def _md(report):
                 lines.append("Warm-up (cold cache) times: " + ", ".join(
                     f"{r['kind']} k={r['order']}: {r['time_s']:.2f} s" for r in s["warmup"]))
             lines.append("")
+    rc = report.get("requirements_recheck")
+    if rc:
+        lines += ["### Every requirement design re-checked by this tree's rules (D_K >= 0 with "
+                  "passivity)", "", "| engine | design | k | value (N s/m) | met | D_K |",
+                  "|---|---|---|---|---|---|"]
+        for r in rc:
+            lines.append(f"| {r['design_engine']} | {r['kind']} | {r['order']} | "
+                         f"{r['recheck_value']:.6f} | {r['recheck_met']} | {r['D_K']:.6g} |")
+        lines.append("")
     return "\n".join(lines) + "\n"
 
 
@@ -424,10 +459,13 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--hinfsyn-repeats", type=int, default=2)
     ap.add_argument("--no-warmup", action="store_true")
+    ap.add_argument("--recheck", default=None, help=argparse.SUPPRESS)
     a, rest = ap.parse_known_args(argv)
     if a.worker is not None:
         if a.worker == "compleib":
             worker_compleib(a.problems, a.orders, a.seed)
+        elif a.worker == "recheck":
+            worker_recheck(a.recheck)
         elif a.worker == "requirements":
             worker_requirements(a.req_orders, a.hinfsyn_repeats, not a.no_warmup)
         return 0
@@ -451,6 +489,13 @@ def main(argv=None):
                 args.append("--no-warmup")
             rows += _run_worker(roots[e], args, 3600.0, e)[0]
         report["requirements"] = summarize_requirements(rows)
+        # every design re-checked by this tree's rules (D_K >= 0 with passivity included)
+        out_tmp = Path(a.out) if not a.update_results else RESULTS
+        out_tmp.mkdir(parents=True, exist_ok=True)
+        tmp = out_tmp / "bench_engine_designs.json"
+        tmp.write_text(json.dumps([r for r in rows if r.get("pass") == "timed"]))
+        report["requirements_recheck"] = _run_worker(ROOT, ["recheck", "--recheck", str(tmp)],
+                                                     600.0, "recheck")[0]
     if "compleib" in a.parts:
         rows = []
         for e in a.engines:

@@ -896,6 +896,14 @@ def _padding_state(prob: Problem, K0: ct.StateSpace) -> ct.StateSpace:
     return ct.ss([[-w]], np.full((1, ny), w), np.zeros((nu, 1)), np.zeros((nu, ny)))
 
 
+def _kept_status(order: int, status: str) -> str:
+    """"order-j design kept (<status of the search that found it>)", j the lowest order kept."""
+    head = "design kept ("
+    if status.startswith("order-") and head in status:
+        return status       # already a kept lower-order design: name the order it came from
+    return f"order-{order} {head}{status})"
+
+
 def _lower_candidate(prob: Problem) -> Candidate | None:
     """The padded order-(k-1) design (:func:`_chain`) as a certified candidate, or None."""
     K = prob.lower_exact
@@ -909,7 +917,7 @@ def _lower_candidate(prob: Problem) -> Candidate | None:
     return Candidate.from_certificate(
         cert, theta=np.zeros(st.ntheta), omegas=np.ones(st.nsec), betas=np.ones(st.nsec),
         st=st, gamma_nlp=prob.lower_design.gamma_claimed,
-        status=f"order-{prob.order - 1} design kept ({prob.lower_design.solver_status})",
+        status=_kept_status(prob.order - 1, prob.lower_design.solver_status),
         iterations=0, refinements=0, solves=0,
         start=f"the order-{prob.order - 1} design, padded with an uncoupled state",
         start_gamma=cert.gamma)
