@@ -91,7 +91,7 @@ def _emit(row):
     print("ROW " + json.dumps(row, default=float), flush=True)
 
 
-def worker_compleib(problems, orders, seed):
+def worker_compleib(problems, orders, seed, stop_at=None):
     import warnings
 
     sys.path.insert(0, str(HERE))
@@ -100,6 +100,8 @@ def worker_compleib(problems, orders, seed):
     import hinf_casadi as hc
 
     for name in problems:
+        if stop_at is not None and time.time() > stop_at:
+            return      # the run's deadline: no new problem is started
         plant = cd.plant(name)
         for k in orders:
             row = {"problem": name, "order": k, "nx": plant.nstates}
@@ -248,6 +250,10 @@ def worker_requirements(orders, hinfsyn_repeats, warmup):
 # --------------------------------------------------------------------------- parent
 
 
+#: every COMPleib row, appended as it arrives (``--rows`` rebuilds a report from such files)
+ROWS_FILE: list = []
+
+
 def _run_worker(engine_root, args, timeout, label):
     """Run a worker subprocess; its ROW dicts. ``timeout`` bounds the time between rows."""
     env = dict(os.environ, PYTHONPATH=str(engine_root), MPLBACKEND="Agg",
@@ -271,24 +277,32 @@ def _run_worker(engine_root, args, timeout, label):
             row = json.loads(line[4:])
             row["engine"] = label
             rows.append(row)
+            if ROWS_FILE:
+                with open(ROWS_FILE[0], "a") as fh:
+                    fh.write(json.dumps(row, default=float) + "\n")
             print(f"[{label}] {json.dumps(row, default=float)[:220]}", flush=True)
     proc.wait()
     return rows, timed_out
 
 
+STOP_AT: list = [None]
+
+
 def run_compleib(engine_root, label, problems, orders, seed, timeout):
     rows, left = [], list(problems)
     while left:
+        extra = [] if STOP_AT[0] is None else ["--stop-at", str(STOP_AT[0])]
         got, timed_out = _run_worker(engine_root, ["compleib", "--seed", str(seed),
                                                    "--orders", *map(str, orders),
-                                                   "--problems", *left],
+                                                   "--problems", *left, *extra],
                                      timeout, label)
         rows += got
         done = {r["problem"] for r in got}
         # the problem being worked on when the worker ended or was killed
         pending = [p for p in left if p not in done or
                    sum(1 for r in got if r["problem"] == p) < len(orders)]
-        if not pending:
+        if not pending or not timed_out and STOP_AT[0] is not None and \
+                time.time() > STOP_AT[0]:
             break
         cur = pending[0]
         have = {r["order"] for r in got if r["problem"] == cur}
@@ -460,10 +474,14 @@ def main(argv=None):
     ap.add_argument("--hinfsyn-repeats", type=int, default=2)
     ap.add_argument("--no-warmup", action="store_true")
     ap.add_argument("--recheck", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--stop-at", type=float, default=None,
+                    help="epoch seconds after which no new problem starts (COMPleib)")
+    ap.add_argument("--rows", nargs="+", default=None,
+                    help="build the COMPleib report from these rows.jsonl files (no run)")
     a, rest = ap.parse_known_args(argv)
     if a.worker is not None:
         if a.worker == "compleib":
-            worker_compleib(a.problems, a.orders, a.seed)
+            worker_compleib(a.problems, a.orders, a.seed, a.stop_at)
         elif a.worker == "recheck":
             worker_recheck(a.recheck)
         elif a.worker == "requirements":
@@ -497,9 +515,18 @@ def main(argv=None):
         report["requirements_recheck"] = _run_worker(ROOT, ["recheck", "--recheck", str(tmp)],
                                                      600.0, "recheck")[0]
     if "compleib" in a.parts:
+        out_dir = RESULTS if a.update_results else Path(a.out)
+        out_dir.mkdir(parents=True, exist_ok=True)
         rows = []
-        for e in a.engines:
-            rows += run_compleib(roots[e], e, names, a.orders, a.seed, a.timeout)
+        if a.rows:
+            for f in a.rows:
+                rows += [json.loads(x) for x in Path(f).read_text().splitlines() if x.strip()]
+            names = [n for n in names if any(r["problem"] == n for r in rows)]
+        else:
+            ROWS_FILE[:] = [out_dir / "bench_engine_compleib_rows.jsonl"]
+            STOP_AT[0] = a.stop_at
+            for e in a.engines:
+                rows += run_compleib(roots[e], e, names, a.orders, a.seed, a.timeout)
         summary, best = summarize_compleib(rows, names, a.orders)
         report["compleib"] = {"problems": names, "orders": a.orders, "engines": a.engines,
                               "timeout_s": a.timeout, "rows": rows, "summary": summary,
