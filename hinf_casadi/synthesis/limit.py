@@ -1,0 +1,961 @@
+"""The damping limit: the most worst-case added damping a passive actuator loop can give.
+
+:func:`damping_limit` answers "how much damping can *any* controller add over a band,
+for every actuator of the error box (eq 10), while the actuator + controller stays
+passive (or within the structure's own damping floor)?" -- the yardstick every design
+is compared with (:meth:`DampingLimit.fraction`: "this design reaches x % of the best
+known").
+
+Formulation (what is linear in what)
+------------------------------------
+With u = K a (positive feedback, the paper's Fig. 4(b)), eqs (1)-(2) give the
+driving-point impedance of the actuator + controller at the attachment point
+(:mod:`hinf_casadi.robust.passivity`), for the actual stiffness k and damping c of the
+box,
+
+    Z_a(j w) = m0 s (c s + k) / P(s) + g(s) K(j w),   g = m0 s^3 / P,  P = m0 s^2 + c s + k.
+
+The controller's input is the motion of the structure, not a signal inside the
+actuator, so there is no loop to close: **Z_a is affine in K(j w)** at each frequency
+and box point, and Re Z_a = Re(m0 s (c s + k) / P) + Re(g) Re K - Im(g) Im K is
+**linear in the coefficients x** of K = sum_i x_i phi_i over a fixed stable basis
+phi_i. No Youla parametrization is needed. For the sampled controller the
+fundamental-harmonic response is K_eff(j w) = K_d(e^{j w T}) M(j w), with
+M = ZOH x delay x filters (:meth:`hinf_casadi.sampling.Sampled.multiplier`), again
+linear in the coefficients of K_d.
+
+The linear program (scipy.optimize.linprog, HiGHS) over (x, t):
+
+* maximize t subject to Re Z_a(j w_i; k, c) >= t at in-band grid frequencies and box
+  points (the worst-case added damping; the objective of
+  :class:`~hinf_casadi.AddedDamping`);
+* Re Z_a(j w; k, c) >= -floor(f) at every grid frequency up to well beyond the basis'
+  (and, sampled, many multiples of fs: K_d is periodic, M is not), with
+  floor = ``structure_damping_ns_per_m`` above ``above_hz`` and 0 below it (``above_hz``
+  None: the floor everywhere). Where the floor is 0 the constraint is L(w; k, c) >= 0
+  (the sign of Re Z_a, affine in (Delta_k, Delta_c)), so the four corners are exact;
+  where it is positive, and in the band, the box is imposed by **cutting planes**: the
+  exact worst point of the box at each frequency (the closed-form edge minimum of
+  :func:`~hinf_casadi.robust.added_damping_bounds`) is added as a row wherever the
+  current solution violates it, until none does. Passivity rows use the box scaled by
+  1 + ``BOX_MARGIN`` so that the rechecked controller keeps a margin between grid points;
+* continuous time: the feed-through D_K >= 0 (a positive added mass; D_K < 0 is an
+  active negative mass, not passive at s -> infinity) and rows at w -> 0 and w -> inf.
+
+Rows are in N s/m (the LP's feasibility tolerance is then 1e-7 N s/m), columns are
+normalized. After each solve the controller is evaluated on a denser grid (with Brent
+refinement of the local minima); frequencies where the floor is violated are added to
+the LP's grid and it is solved again.
+
+Bases
+-----
+Continuous time (:class:`LimitBasis` defaults): the feed-through D >= 0 plus
+second-order sections w_p (s + zeta w_p) / (s^2 + 2 zeta w_p s + w_p^2) and
+w_p w_d / (...) (the modal pair, w_d = w_p sqrt(1 - zeta^2)) at ``n_sections``
+log-spaced frequencies from 1 Hz to 50 kHz: 121 functions.
+Sampled: FIR taps z^-i, i < ``n_taps``, plus discrete modal sections with poles
+e^{s_p T} (s_p the continuous section poles, frequencies up to ``0.45 fs``).
+
+What the value is
+-----------------
+:attr:`DampingLimit.ns_per_m` is the **best value found**, recomputed from the
+returned controller (continuous: the exact worst case over the box on a refined grid,
+:meth:`~hinf_casadi.PassivityReport.min_added_damping`; sampled: the exact box minimum
+at every frequency of a 4x denser grid, with Brent refinement), **not an upper
+bound**: a richer basis can only raise it (every basis function of a coarser basis
+that is also in the richer one keeps its solution feasible), and no claim is made
+that a controller outside the basis cannot do better.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+import scipy.linalg as sl
+from scipy import optimize
+
+from .. import _validate as v
+from .._result import Result
+from ..exceptions import ParameterError, SynthesisError
+from ..lft import balance_states, controller_matrices, is_stable
+from ..models import DAMPING_BAND_HZ, ProofMassActuator
+from ..robust import passivity
+from ..robust.margin import refine_local_minima
+from ..robust.passivity import _worst_on_box
+from ..robust.report import readonly
+from ..sampling import Sampled
+from ..uncertainty import ActuatorUncertainty
+
+__all__ = ["DampingLimit", "LimitBasis", "damping_limit", "BOX_MARGIN"]
+
+#: passivity / floor rows use the box scaled by 1 + BOX_MARGIN (a margin between grid points)
+BOX_MARGIN = 0.01
+#: sign rows (where the floor is 0) ask L / m0 >= SIGN_MARGIN N s/m at the grid points
+SIGN_MARGIN = 5e-3
+#: a cutting plane is added where the LP's solution violates the box by more than this
+#: (relative to max(1, |value|))
+CUT_RTOL = 1e-5
+#: a floor violation below this (N s/m) on the recheck counts as met
+FLOOR_ATOL = 1e-6
+#: cutting-plane rounds at most
+MAX_ROUNDS = 25
+#: states of a controller evaluated together (memory of the batched solve)
+_CHUNK = 256
+
+
+@dataclass(frozen=True)
+class LimitBasis:
+    """The stable basis of :func:`damping_limit` (richer: higher value, slower).
+
+    Parameters
+    ----------
+    n_sections : int
+        Second-order sections per damping ratio (>= 1). Default 60.
+    zetas : tuple of float
+        Damping ratios of the sections, each in (0, 1). Default (0.5,).
+    f_min_hz, f_max_hz : float
+        Lowest and highest section frequency in Hz. Defaults 1 Hz and 50 kHz; with a
+        DSP the highest is capped at ``0.45 fs``.
+    n_taps : int
+        Sampled only: FIR taps z^0 ... z^-(n_taps - 1) (>= 1). Default 16.
+    points_per_decade : int
+        Density of the LP's frequency grid (>= 20). Default 100.
+
+    Attributes
+    ----------
+    n_sections, zetas, f_min_hz, f_max_hz, n_taps, points_per_decade
+        As given.
+    """
+
+    n_sections: int = 60
+    zetas: tuple = (0.5,)
+    f_min_hz: float = 1.0
+    f_max_hz: float = 5e4
+    n_taps: int = 16
+    points_per_decade: int = 100
+
+    def __post_init__(self):
+        object.__setattr__(self, "n_sections",
+                           v.integer("basis.n_sections", self.n_sections, 1, 2000))
+        try:
+            zetas = tuple(float(z) for z in self.zetas)
+        except TypeError:
+            raise ParameterError(f"basis.zetas = {self.zetas!r}; allowed: a sequence of "
+                                 "damping ratios in (0, 1)") from None
+        if not zetas:
+            raise ParameterError("basis.zetas = (); allowed: at least one damping ratio in "
+                                 "(0, 1)")
+        for z in zetas:
+            v.in_range("basis.zetas[i]", z, 0.0, 1.0, lo_open=True, hi_open=True)
+        object.__setattr__(self, "zetas", zetas)
+        lo = v.positive("basis.f_min_hz", self.f_min_hz, "Hz")
+        hi = v.positive("basis.f_max_hz", self.f_max_hz, "Hz")
+        if hi <= lo:
+            raise ParameterError(f"basis.f_max_hz = {hi!r} Hz; allowed range: > f_min_hz = "
+                                 f"{lo!r} Hz")
+        object.__setattr__(self, "f_min_hz", lo)
+        object.__setattr__(self, "f_max_hz", hi)
+        object.__setattr__(self, "n_taps", v.integer("basis.n_taps", self.n_taps, 1, 4096))
+        object.__setattr__(self, "points_per_decade",
+                           v.integer("basis.points_per_decade", self.points_per_decade, 20,
+                                     5000))
+
+    def size(self, dsp: Sampled | None = None) -> int:
+        """Number of basis functions (continuous: 1 + 2 sections; sampled: taps + 2 sections).
+
+        Parameters
+        ----------
+        dsp : Sampled or None
+            The chain (None: continuous time).
+
+        Returns
+        -------
+        int
+        """
+        n_sec = 2 * self.n_sections * len(self.zetas)
+        return (1 if dsp is None else self.n_taps) + n_sec
+
+    def describe(self, dsp: Sampled | None = None) -> str:
+        """One line, e.g. ``121 functions: D >= 0 + 60 sections (zeta 0.5) at 1-5e+04 Hz``."""
+        hi = self.f_max_hz if dsp is None else min(self.f_max_hz, 0.45 * dsp.fs)
+        head = "D >= 0" if dsp is None else f"{self.n_taps} FIR taps"
+        z = ", ".join(f"{x:g}" for x in self.zetas)
+        return (f"{self.size(dsp)} functions: {head} + {self.n_sections} second-order "
+                f"sections per zeta ({z}) at {self.f_min_hz:g}-{hi:.4g} Hz"
+                + ("" if dsp is None else " (poles e^{s_p T})"))
+
+
+# --------------------------------------------------------------------------- the basis
+
+
+class _Basis:
+    """Basis responses K_eff(j w) per unit coefficient and the realization of a solution."""
+
+    def __init__(self, spec: LimitBasis, dsp: Sampled | None):
+        self.spec, self.dsp = spec, dsp
+        hi = spec.f_max_hz if dsp is None else min(spec.f_max_hz, 0.45 * dsp.fs)
+        lo = min(spec.f_min_hz, 0.5 * hi)
+        self.fp = np.geomspace(lo, hi, spec.n_sections)
+        # sections: (wp, zeta) pairs
+        self.sections = [(2 * math.pi * f, z) for z in spec.zetas for f in self.fp]
+        self.n_head = 1 if dsp is None else spec.n_taps
+        self.size = self.n_head + 2 * len(self.sections)
+        self.dsp_mult = True
+
+    def pole_frequencies_hz(self) -> np.ndarray:
+        """Section frequencies in Hz (for the grids)."""
+        return np.array([wp / (2 * math.pi) for wp, _ in self.sections])
+
+    def response(self, f: np.ndarray) -> np.ndarray:
+        """(nf, size) complex: column i is phi_i's fundamental response at f (Hz)."""
+        f = np.asarray(f, dtype=float)
+        out = np.empty((f.size, self.size), dtype=complex)
+        if self.dsp is None:
+            s = 2j * math.pi * f
+            out[:, 0] = 1.0
+            for j, (wp, z) in enumerate(self.sections):
+                den = s * s + 2 * z * wp * s + wp * wp
+                wd = wp * math.sqrt(1 - z * z)
+                out[:, 1 + 2 * j] = wp * (s + z * wp) / den
+                out[:, 2 + 2 * j] = wp * wd / den
+            return out
+        T = self.dsp.dt
+        zinv = np.exp(-2j * math.pi * f * T)
+        for i in range(self.n_head):
+            out[:, i] = zinv**i
+        z = 1.0 / zinv
+        for j, (re, im) in enumerate(self._discrete_poles()):
+            det = (z - re) ** 2 + im * im
+            out[:, self.n_head + 2 * j] = (z - re) / det
+            out[:, self.n_head + 2 * j + 1] = im / det
+        if not self.dsp_mult:
+            return out
+        return out * self.dsp.multiplier(f)[:, None]
+
+    def evaluate(self, x: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """sum_i x_i phi_i at f (Hz), without forming the whole response matrix."""
+        f = np.asarray(f, dtype=float)
+        if self.dsp is None:
+            out = np.empty(f.size, dtype=complex)
+            for i0 in range(0, f.size, 2048):
+                out[i0:i0 + 2048] = self.response(f[i0:i0 + 2048]) @ x
+            return out
+        uniq, inv = np.unique(np.mod(f, self.dsp.fs), return_inverse=True)
+        saved, self.dsp_mult = self.dsp, False
+        try:
+            kd = np.concatenate([self.response(uniq[i0:i0 + 2048]) @ x
+                                 for i0 in range(0, uniq.size, 2048)])
+        finally:
+            self.dsp_mult = True
+        return kd[inv] * saved.multiplier(f)
+
+    def _discrete_poles(self):
+        T = self.dsp.dt
+        out = []
+        for wp, z in self.sections:
+            p = complex(-z * wp, wp * math.sqrt(1 - z * z))
+            zp = np.exp(p * T)
+            out.append((float(zp.real), float(zp.imag)))
+        return out
+
+    def realize(self, x: np.ndarray, keep: np.ndarray) -> ct.StateSpace:
+        """The controller sum_i x_i phi_i as a stable StateSpace (only the kept functions)."""
+        blocks_a, blocks_b, blocks_c = [], [], []
+        if self.dsp is None:
+            d = float(x[0])
+            for j, (wp, z) in enumerate(self.sections):
+                ia, ib = 1 + 2 * j, 2 + 2 * j
+                if not (keep[ia] or keep[ib]):
+                    continue
+                wd = wp * math.sqrt(1 - z * z)
+                # x' = A x + B u with A = [[-z wp, wd], [-wd, -z wp]], B = [wp, 0]:
+                # x1 = wp (s + z wp) / den u, x2 = -wp wd / den u
+                blocks_a.append(np.array([[-z * wp, wd], [-wd, -z * wp]]))
+                blocks_b.append(np.array([[wp], [0.0]]))
+                blocks_c.append(np.array([[x[ia] * keep[ia], -x[ib] * keep[ib]]]))
+            dt = 0
+        else:
+            taps = np.where(keep[:self.n_head], x[:self.n_head], 0.0)
+            d = float(taps[0])
+            last = int(np.max(np.flatnonzero(taps), initial=0))
+            if last >= 1:
+                # shift register: x_i[k+1] = x_{i-1}[k], x_0[k+1] = u[k]; y = sum taps[i] x_{i-1}
+                A = np.eye(last, k=-1)
+                B = np.zeros((last, 1))
+                B[0, 0] = 1.0
+                blocks_a.append(A)
+                blocks_b.append(B)
+                blocks_c.append(taps[1:last + 1].reshape(1, -1))
+            for j, (re, im) in enumerate(self._discrete_poles()):
+                ia, ib = self.n_head + 2 * j, self.n_head + 2 * j + 1
+                if not (keep[ia] or keep[ib]):
+                    continue
+                # (zI - A)^-1 [1, 0]' = [z - re, im]' / det  with A = [[re, -im], [im, re]]
+                blocks_a.append(np.array([[re, -im], [im, re]]))
+                blocks_b.append(np.array([[1.0], [0.0]]))
+                blocks_c.append(np.array([[x[ia] * keep[ia], x[ib] * keep[ib]]]))
+            dt = self.dsp.dt
+        if blocks_a:
+            A = sl.block_diag(*blocks_a)
+            B = np.vstack(blocks_b)
+            C = np.hstack(blocks_c)
+        else:
+            A, B, C = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0))
+        return ct.ss(A, B, C, [[d]], dt, inputs=["a"], outputs=["u"], name="damping_limit")
+
+
+def controller_response(K: ct.StateSpace, frequency_hz, dsp: Sampled | None = None):
+    """K(j w) (continuous) or K_eff = K_d(e^{j w T}) x the chain (sampled), at f in Hz.
+
+    Evaluated from the realization (exact diagonal balancing, batched solves in chunks);
+    a discrete K_d is evaluated once per frequency modulo fs (it is periodic).
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        SISO; discrete with dt = 1/fs when ``dsp`` is given.
+    frequency_hz : array_like
+        Frequencies in Hz (> 0).
+    dsp : Sampled or None
+        The chain of a discrete K.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+    """
+    f = np.asarray(frequency_hz, dtype=float).ravel()
+    A, B, C, D = controller_matrices(K)
+    if dsp is None:
+        pts = 2j * math.pi * f
+        inv = None
+    else:
+        red = np.mod(f, dsp.fs)
+        uniq, inv = np.unique(red, return_inverse=True)
+        pts = np.exp(2j * math.pi * uniq / dsp.fs)
+    if A.shape[0]:
+        A, B, C, _ = balance_states(A, B, C)
+        n = A.shape[0]
+        vals = np.empty(pts.size, dtype=complex)
+        eye = np.eye(n)
+        for i0 in range(0, pts.size, _CHUNK):
+            p = pts[i0:i0 + _CHUNK]
+            M = p.reshape(-1, 1, 1) * eye - A
+            xs = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (p.size, n, 1)))
+            vals[i0:i0 + _CHUNK] = (C @ xs)[:, 0, 0]
+        vals = vals + D[0, 0]
+    else:
+        vals = np.full(pts.size, complex(D[0, 0]))
+    if dsp is None:
+        return vals
+    return vals[inv] * dsp.multiplier(f)
+
+
+# --------------------------------------------------------------------------- the rows
+
+
+@dataclass(frozen=True)
+class _Act:
+    m0: float
+    k0: float
+    c0: float
+    ke: float
+    ce: float
+
+    def kc(self, dk, dc):
+        return self.k0 + dk * self.ke, self.c0 + dc * self.ce
+
+
+def _rez_rows(act: _Act, f, phi, dk, dc):
+    """Re Z_a = z0 + a @ x at box points (dk, dc) (arrays broadcast with f)."""
+    s = 2j * math.pi * f
+    k, c = act.kc(dk, dc)
+    P = act.m0 * s * s + c * s + k
+    z0 = (act.m0 * s * (c * s + k) / P).real
+    g = act.m0 * s**3 / P
+    return z0, (g[:, None] * phi).real
+
+
+def _sign_rows(act: _Act, f, phi, dk, dc):
+    """L / m0 = z0 + a @ x (N s/m, the sign of Re Z_a, equal to it as w -> inf)."""
+    w = 2 * math.pi * f
+    k, c = act.kc(dk, dc)
+    a = phi.imag * ((k - act.m0 * w * w) / (act.m0 * w))[:, None] - (c / act.m0) * phi.real
+    return np.broadcast_to(np.asarray(c, dtype=float), f.shape).astype(float), a
+
+
+def _corners(box):
+    return [(-box, -box), (box, -box), (box, box), (-box, box)]
+
+
+class _Rows:
+    """Accumulated LP rows A y <= b over y = (x, t)."""
+
+    def __init__(self, nb):
+        self.nb = nb
+        self.A, self.b = [], []
+
+    def add(self, z0, a, rhs_extra, t_coef):
+        # z0 + a x - t_coef t >= -rhs_extra   <=>   -a x + t_coef t <= z0 + rhs_extra
+        rows = np.hstack([-a, np.full((a.shape[0], 1), float(t_coef))])
+        self.A.append(rows)
+        self.b.append(z0 + rhs_extra)
+
+    def matrices(self):
+        return np.vstack(self.A), np.concatenate(self.b)
+
+
+def _solve_lp(A, b, nb, nonneg):
+    """max t over A y <= b; columns normalized. Returns (x, t, result)."""
+    cs = np.linalg.norm(A[:, :nb], axis=0)
+    cs[cs == 0] = 1.0
+    As = A.copy()
+    As[:, :nb] /= cs
+    c = np.zeros(nb + 1)
+    c[-1] = -1.0
+    bounds = [(0.0, None) if i in nonneg else (None, None) for i in range(nb)] + [(None, None)]
+    r = optimize.linprog(c, A_ub=As, b_ub=b, bounds=bounds, method="highs")
+    if r.status != 0 or r.x is None:
+        raise SynthesisError(f"damping_limit: the LP failed (HiGHS status {r.status}: "
+                             f"{r.message})", status=str(r.message))
+    x = r.x[:nb] / cs
+    return x, float(r.x[-1]), r
+
+
+# --------------------------------------------------------------------------- the result
+
+
+@dataclass(frozen=True, eq=False)
+class DampingLimit(Result):
+    """The best worst-case added damping found by :func:`damping_limit`, with its controller.
+
+    Attributes
+    ----------
+    ns_per_m : float
+        The worst-case added damping min over band x box of Re Z_a(j w), N s/m,
+        recomputed from :attr:`controller` (the best value found, not a bound).
+    controller : control.StateSpace
+        The LP's controller, u = K a (stable; discrete with dt = 1/fs for a DSP).
+    method : str
+        What was solved and how it was rechecked.
+    lp_value : float
+        The LP's own value on its grid (>= ``ns_per_m`` up to grid effects).
+    band_hz : tuple of float
+    actuator : ProofMassActuator
+    uncertainty : ActuatorUncertainty
+    dsp : Sampled or None
+    structure_damping_ns_per_m : float
+        The floor d: Re Z_a >= -d where it applies.
+    above_hz : float or None
+        The floor applies above this frequency (0 tolerance below); None: everywhere.
+    floor_slack_ns_per_m : float
+        Recheck: min over frequency and box of Re Z_a + floor(f), N s/m (>= 0 up to
+        :data:`FLOOR_ATOL`: the floor holds).
+    critical_frequency_hz : float
+        Where that minimum is.
+    passivity_margin : float
+        Continuous time: beta* of :func:`hinf_casadi.passivity` (floor 0 everywhere
+        needs >= 1); nan otherwise.
+    feedthrough_kg : float
+        D_K of the controller (continuous: >= 0).
+    basis : LimitBasis
+    n_basis : int
+    n_rounds : int
+        LP solves (cutting-plane and grid-refinement rounds).
+    n_rows : int
+        Rows of the last LP.
+    frequency_hz, worst_added_damping : numpy.ndarray
+        The recheck grid and min over the box of Re Z_a at each frequency, N s/m.
+    repair_scale : float
+        The factor (<= 1) applied to the LP's controller so that the refined recheck
+        meets the floor with the box margin (module docstring); 1 when none was needed.
+    timings : dict
+        Wall seconds (``lp``, ``recheck``, ``total``).
+    """
+
+    ns_per_m: float
+    controller: ct.StateSpace
+    method: str
+    lp_value: float
+    band_hz: tuple
+    actuator: ProofMassActuator
+    uncertainty: ActuatorUncertainty
+    dsp: Sampled | None
+    structure_damping_ns_per_m: float
+    above_hz: float | None
+    floor_slack_ns_per_m: float
+    critical_frequency_hz: float
+    passivity_margin: float
+    feedthrough_kg: float
+    basis: LimitBasis
+    n_basis: int
+    n_rounds: int
+    n_rows: int
+    frequency_hz: np.ndarray = field(repr=False)
+    worst_added_damping: np.ndarray = field(repr=False)
+    repair_scale: float = 1.0
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def floor_met(self) -> bool:
+        """The rechecked controller meets the floor (slack >= -FLOOR_ATOL N s/m)."""
+        return bool(self.floor_slack_ns_per_m >= -FLOOR_ATOL)
+
+    @property
+    def success(self) -> bool:
+        """The floor holds on the recheck (and, continuous with floor 0, beta* >= 1)."""
+        ok = self.floor_met
+        if self.dsp is None and self.structure_damping_ns_per_m == 0.0:
+            ok = ok and self.passivity_margin >= 1.0
+        return bool(ok)
+
+    def floor_ns_per_m(self, frequency_hz) -> np.ndarray:
+        """floor(f): the damping the structure must bring at ``frequency_hz`` (Hz).
+
+        Parameters
+        ----------
+        frequency_hz : array_like
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        return _floor(np.asarray(frequency_hz, dtype=float), self.structure_damping_ns_per_m,
+                      self.above_hz)
+
+    def fraction(self, design_or_value) -> float:
+        """What fraction of this limit a design (or a damping value) reaches.
+
+        Parameters
+        ----------
+        design_or_value : float, Design, control.StateSpace or control.TransferFunction
+            A worst-case in-band damping in N s/m, or a controller whose worst-case
+            damping over this limit's band and box is computed (continuous: exactly,
+            :func:`hinf_casadi.passivity`; for a sampled limit, a discrete controller
+            at dt = 1/fs through this limit's chain, on a dense grid).
+
+        Returns
+        -------
+        float
+            value / :attr:`ns_per_m` (1.0 = as good as the best known).
+
+        Raises
+        ------
+        ParameterError
+            A controller of the wrong kind (continuous for a sampled limit, or the
+            other way round, or another sample period).
+        """
+        if isinstance(design_or_value, (int, float, np.floating, np.integer)) \
+                and not isinstance(design_or_value, bool):
+            val = v.finite("design_or_value", design_or_value)
+        else:
+            val = worst_in_band(design_or_value, self.actuator, self.uncertainty, self.band_hz,
+                                dsp=self.dsp)
+        return float(val / self.ns_per_m)
+
+    def reduced_controller(self, order: int) -> ct.StateSpace:
+        """Balanced truncation of the (continuous) limit controller to ``order`` states.
+
+        A start for :func:`hinf_casadi.synthesize` (``init=``): the truncation keeps the
+        limit's shape where it matters most, but it is neither passive nor optimal by
+        itself; the synthesis re-checks and refines it.
+
+        Parameters
+        ----------
+        order : int
+            States wanted, in [0, controller.nstates].
+
+        Returns
+        -------
+        control.StateSpace
+
+        Raises
+        ------
+        ParameterError
+            A sampled limit (discrete controller), or ``order`` out of range.
+        """
+        from .reduction import balanced_truncation
+
+        if self.dsp is not None:
+            raise ParameterError(
+                f"reduced_controller on a sampled limit (dsp fs = {self.dsp.fs:g} Hz); "
+                "allowed: a continuous-time limit (dsp=None)")
+        order = v.integer("order", order, 0, self.controller.nstates)
+        if order == self.controller.nstates:
+            return self.controller
+        return balanced_truncation(self.controller, order, scaling=False)
+
+    def summary(self) -> str:
+        """One line: the value, the chain, the floor, the basis and the recheck."""
+        where = "continuous" if self.dsp is None else (
+            f"fs {self.dsp.fs:g} Hz, delay {self.dsp.delay_samples}")
+        floor = (f"floor {self.structure_damping_ns_per_m:g} N s/m"
+                 + ("" if self.above_hz is None else f" above {self.above_hz:g} Hz"))
+        pm = "" if math.isnan(self.passivity_margin) else f", beta* {self.passivity_margin:.4g}"
+        return (f"damping limit {self.ns_per_m:.4g} N s/m over {self.band_hz[0]:g}-"
+                f"{self.band_hz[1]:g} Hz ({where}, {floor}; best found over {self.n_basis} "
+                f"basis functions, not a bound; floor slack {self.floor_slack_ns_per_m:.3g} "
+                f"N s/m{pm})")
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _floor(f, d, above_hz):
+    if above_hz is None:
+        return np.full(f.shape, float(d))
+    return np.where(f > above_hz, float(d), 0.0)
+
+
+def _act(actuator, uncertainty) -> _Act:
+    return _Act(actuator.mass, actuator.stiffness, actuator.damping, uncertainty.stiffness,
+                uncertainty.damping)
+
+
+def _worst(Kj, f, actuator, uncertainty, box=1.0):
+    return _worst_on_box(Kj, 2 * math.pi * f, actuator, uncertainty, box)
+
+
+def _floor_slack(Kj, f, fl, act: _Act, actuator, uncertainty, box):
+    """Per frequency: min over the box of L / m0 where the floor is 0 (the sign of Re Z_a,
+    exact at the corners), of Re Z_a + floor where it is positive; and the worst point."""
+    w = 2 * math.pi * f
+    out = np.empty(f.shape)
+    pts = np.zeros(f.shape + (2,))
+    zero = fl == 0.0
+    if np.any(zero):
+        wz = w[zero]
+        kj = Kj[zero]
+        best = np.full(wz.shape, np.inf)
+        for dk, dc in _corners(box):
+            k, c = act.kc(dk, dc)
+            L = (kj.imag * (k - act.m0 * wz * wz) / wz + (act.m0 - kj.real) * c) / act.m0
+            best = np.minimum(best, L)
+        out[zero] = best
+    pos = ~zero
+    if np.any(pos):
+        wst, arg = _worst_on_box(Kj[pos], w[pos], actuator, uncertainty, box)
+        out[pos] = wst + fl[pos]
+        pts[pos] = arg
+    return out, pts
+
+
+def _minimum(fun, f_grid, n_refine=24):
+    """(min, f_min) of fun over f_grid (Hz), the lowest local minima refined by Brent."""
+    vals = fun(f_grid)
+    best_i = int(np.argmin(vals))
+    best, fb = float(vals[best_i]), float(f_grid[best_i])
+    w = 2 * math.pi * f_grid
+    for _, val, om, _ in refine_local_minima(
+            vals, w, lambda x: float(fun(np.array([math.exp(x) / (2 * math.pi)]))[0]),
+            n_refine=n_refine, xatol=1e-10):
+        if val < best:
+            best, fb = val, om / (2 * math.pi)
+    return best, fb
+
+
+def worst_in_band(controller, actuator, uncertainty, band_hz=DAMPING_BAND_HZ, *, dsp=None):
+    """Worst-case (over the box) in-band added damping of a controller, N s/m.
+
+    Parameters
+    ----------
+    controller : Design, control.StateSpace or control.TransferFunction
+        Continuous (``dsp=None``; exact, :meth:`~hinf_casadi.PassivityReport.min_added_damping`)
+        or discrete with dt = 1/fs (through the chain ``dsp``, dense grid with
+        refinement).
+    actuator : ProofMassActuator
+    uncertainty : ActuatorUncertainty
+    band_hz : (float, float)
+    dsp : Sampled or None
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        The controller does not match ``dsp`` (continuous vs sampled, or its dt).
+    """
+    f1, f2 = v.band_hz(band_hz)
+    K = getattr(controller, "controller", controller)
+    if isinstance(K, ct.TransferFunction):
+        K = ct.ss(K)
+    if not isinstance(K, ct.StateSpace) or K.ninputs != 1 or K.noutputs != 1:
+        raise ParameterError(f"controller = {type(controller).__name__}; allowed: a SISO "
+                             "Design, StateSpace or TransferFunction")
+    if dsp is None:
+        if not K.isctime():
+            raise ParameterError(f"controller.dt = {K.dt!r} with dsp = None; allowed: a "
+                                 "continuous-time controller")
+        return float(passivity(K, actuator=actuator, uncertainty=uncertainty)
+                     .min_added_damping((f1, f2)))
+    if K.isctime() or not math.isclose(float(K.dt), dsp.dt, rel_tol=1e-9):
+        raise ParameterError(f"controller.dt = {K.dt!r}; allowed: a discrete controller with "
+                             f"dt = 1/fs = {dsp.dt!r} s for this chain")
+    fb = np.geomspace(f1, f2, 2000)
+    return float(_minimum(lambda f: _worst(controller_response(K, f, dsp), f, actuator,
+                                           uncertainty)[0], fb)[0])
+
+
+def _base_grid(basis: _Basis, f1, f2, dsp, density):
+    """LP grids (Hz): the band, and everything (passivity / floor), with the box modes."""
+    per = basis.spec.points_per_decade * density
+    fb = np.unique(np.concatenate([np.geomspace(f1, f2, int(per * math.log10(f2 / f1)) * 2 + 2),
+                                   [f for f in basis.pole_frequencies_hz() if f1 < f < f2]]))
+    if dsp is None:
+        core = np.geomspace(1e-2, 1e6, int(per * 8))
+        extra = [basis.pole_frequencies_hz(), [1e-6, 1e9]]
+    else:
+        nyq = dsp.fs / 2
+        low = np.geomspace(1e-2, nyq, int(per * math.log10(nyq / 1e-2)))
+        # one period [0, fs) resolved finely near its ends too, then its images up to 20 fs
+        per_period = np.unique(np.concatenate([low, dsp.fs - low[low > 1.0]]))
+        n_img = 20
+        images = [per_period + m * dsp.fs for m in range(1, 4)]
+        coarse = per_period[:: max(1, 4 // density)]
+        images += [coarse + m * dsp.fs for m in range(4, n_img)]
+        core = np.concatenate([per_period] + images)
+        extra = [basis.pole_frequencies_hz()]
+    fa = np.unique(np.concatenate([core] + [np.asarray(e, dtype=float) for e in extra]))
+    return fb, fa[fa > 0]
+
+
+def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
+                  band_hz=DAMPING_BAND_HZ, *, dsp: Sampled | None = None,
+                  structure_damping_ns_per_m: float = 0.0, above_hz: float | None = None,
+                  basis: LimitBasis | None = None) -> DampingLimit:
+    """The most worst-case added damping found over a band, passive (or above a floor).
+
+    Solves the linear program of the module docstring over a stable basis: maximize
+    min over the band and the actuator box (eq 10) of Re Z_a(j w), subject to
+    Re Z_a(j w) >= -floor(f) at every frequency for every actuator of the box. The
+    returned controller is re-checked independently and :attr:`DampingLimit.ns_per_m`
+    is its re-checked value: **the best value found, not an upper bound** (a richer
+    ``basis`` can only raise it).
+
+    Parameters
+    ----------
+    actuator : ProofMassActuator
+        Nominal actuator (eqs 1-2).
+    uncertainty : ActuatorUncertainty
+        Maximum errors (k_e, c_e) of eq (10); the box is |Delta_k|, |Delta_c| <= 1.
+    band_hz : (float, float)
+        The band of the added damping, Hz (default 100-1000 Hz).
+    dsp : Sampled or None
+        None: a continuous-time controller. A chain: the controller is K_d(z) on a DSP
+        at fs, and Re Z_a is that of the fundamental harmonic of the implemented loop,
+        K_eff(j w) = K_d(e^{j w T}) x ZOH x delay x filters, at every frequency up to
+        20 fs.
+    structure_damping_ns_per_m : float
+        The floor d >= 0 in N s/m: the driving-point damping the structure is assumed
+        to have of its own; Re Z_a >= -d where it applies (default 0: passive).
+    above_hz : float or None
+        The floor applies above this frequency (Hz, > 0), and Re Z_a >= 0 (tolerance
+        0) below it. None (default): the floor applies at every frequency.
+    basis : LimitBasis or None
+        The stable basis (default :class:`LimitBasis()`: 121 functions in continuous
+        time).
+
+    Returns
+    -------
+    DampingLimit
+
+    Raises
+    ------
+    ParameterError
+        A parameter outside its range (named, with the range).
+    TypeError
+        ``actuator`` or ``uncertainty`` of the wrong type.
+    SynthesisError
+        The LP fails (HiGHS status in ``.status``).
+
+    Examples
+    --------
+    >>> import hinf_casadi as hc
+    >>> from hinf_casadi.synthesis import LimitBasis
+    >>> act = hc.ProofMassActuator.paper()
+    >>> unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
+    >>> lim = hc.damping_limit(act, unc, (100, 1000), basis=LimitBasis(n_sections=12))
+    >>> lim.ns_per_m > 150, lim.passivity_margin >= 1.0
+    (True, True)
+    """
+    t0 = time.perf_counter()
+    if not isinstance(actuator, ProofMassActuator):
+        raise TypeError(f"actuator must be a ProofMassActuator, got {type(actuator).__name__}")
+    if not isinstance(uncertainty, ActuatorUncertainty):
+        raise TypeError("uncertainty must be an ActuatorUncertainty, got "
+                        f"{type(uncertainty).__name__}")
+    f1, f2 = v.band_hz(band_hz)
+    if dsp is not None and not isinstance(dsp, Sampled):
+        raise ParameterError(f"dsp = {dsp!r}; allowed: None or a hinf_casadi.Sampled chain")
+    if dsp is not None and f2 >= dsp.fs / 2:
+        raise ParameterError(f"band_hz = ({f1!r}, {f2!r}) Hz; allowed: f2 < fs/2 = "
+                             f"{dsp.fs / 2!r} Hz for this chain")
+    d = v.nonnegative("structure_damping_ns_per_m", structure_damping_ns_per_m, "N s/m")
+    if above_hz is not None:
+        above_hz = v.positive("above_hz", above_hz, "Hz")
+    if basis is None:
+        basis = LimitBasis()
+    if not isinstance(basis, LimitBasis):
+        raise ParameterError(f"basis = {basis!r}; allowed: None or a LimitBasis")
+    if uncertainty.stiffness * (1 + BOX_MARGIN) >= actuator.stiffness or \
+            uncertainty.damping * (1 + BOX_MARGIN) >= actuator.damping:
+        raise ParameterError(
+            f"uncertainty = ({uncertainty.stiffness!r} N/m, {uncertainty.damping!r} N s/m); "
+            f"allowed: k_e < k0 / {1 + BOX_MARGIN:g} and c_e < c0 / {1 + BOX_MARGIN:g} "
+            "(every actuator of the box, with the LP's margin, has k > 0 and c > 0)")
+    B = _Basis(basis, dsp)
+    act = _act(actuator, uncertainty)
+    nb = B.size
+    fb, fa = _base_grid(B, f1, f2, dsp, 1)
+    floor_a = _floor(fa, d, above_hz)
+    box_p = 1.0 + BOX_MARGIN
+    rows = _Rows(nb)
+    phib = B.response(fb)
+
+    def add_floor_rows(f, pts=None):
+        """Floor rows at f: sign rows at the corners where the floor is 0, else Re Z_a."""
+        fl = _floor(f, d, above_hz)
+        phi = B.response(f)
+        zero = fl == 0.0
+        for dk, dc in (_corners(box_p) if pts is None else []):
+            if np.any(zero):
+                z0, a = _sign_rows(act, f[zero], phi[zero], dk, dc)
+                rows.add(z0, a, -SIGN_MARGIN, 0.0)
+        pos = ~zero
+        if np.any(pos):
+            cand = (_corners(box_p) + [(0.0, box_p), (0.0, -box_p), (box_p, 0.0),
+                                       (-box_p, 0.0)]) if pts is None else None
+            if cand is not None:
+                for dk, dc in cand:
+                    z0, a = _rez_rows(act, f[pos], phi[pos], dk, dc)
+                    rows.add(z0, a, fl[pos], 0.0)
+            else:
+                z0, a = _rez_rows(act, f[pos], phi[pos], pts[pos, 0], pts[pos, 1])
+                rows.add(z0, a, fl[pos], 0.0)
+
+    add_floor_rows(fa)
+    for dk, dc in _corners(1.0) + [(0.0, 0.0)]:
+        z0, a = _rez_rows(act, fb, phib, dk, dc)
+        rows.add(z0, a, 0.0, 1.0)
+    nonneg = {0} if dsp is None else set()
+
+    # dense recheck grid (4x) for the refinement rounds
+    fb_dense, fa_dense = _base_grid(B, f1, f2, dsp, 4)
+    t_lp = 0.0
+    n_rounds = 0
+    phia = B.response(fa)
+    fl_dense = _floor(fa_dense, d, above_hz)
+    x = t = None
+    for n_rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (n_rounds is reported)
+        A_ub, b_ub = rows.matrices()
+        t1 = time.perf_counter()
+        x, t, _ = _solve_lp(A_ub, b_ub, nb, nonneg)
+        t_lp += time.perf_counter() - t1
+        # the LP's own accuracy in N s/m (its solution may violate rows by this much):
+        # cuts below it would repeat forever
+        resid = max(0.0, float(np.max(A_ub @ np.concatenate([x, [t]]) - b_ub)))
+        tol_cut = max(CUT_RTOL * max(1.0, abs(t)), 2.0 * resid)
+        tol_floor = max(FLOOR_ATOL, 2.0 * resid)
+        if os.environ.get("LIMDBG"):
+            print("lp", A_ub.shape, time.perf_counter() - t1, "max resid", resid)
+        added = 0
+        # band cuts: the exact worst box point at each band frequency
+        wb, ab = _worst(phib @ x, fb, actuator, uncertainty, 1.0)
+        bad = wb < t - tol_cut
+        if np.any(bad):
+            z0, a = _rez_rows(act, fb[bad], phib[bad], ab[bad, 0], ab[bad, 1])
+            rows.add(z0, a, 0.0, 1.0)
+            added += int(bad.sum())
+        # floor cuts on the LP grid (positive floor: worst box point)
+        pos = floor_a > 0
+        if np.any(pos):
+            wa, aa = _worst(phia[pos] @ x, fa[pos], actuator, uncertainty, box_p)
+            badp = wa < -floor_a[pos] - tol_cut
+            if np.any(badp):
+                fsel = fa[pos][badp]
+                add_floor_rows(fsel, pts=aa[badp])
+                added += int(badp.sum())
+        # the denser grid: frequencies where the floor fails are added to the LP's grid
+        sl_d, ad_ = _floor_slack(B.evaluate(x, fa_dense), fa_dense, fl_dense, act, actuator,
+                                 uncertainty, box_p)
+        badd = sl_d < -tol_floor
+        if np.any(badd):
+            fnew = fa_dense[badd]
+            add_floor_rows(fnew)
+            add_floor_rows(fnew, pts=ad_[badd])
+            added += int(badd.sum())
+        if os.environ.get("LIMDBG"):
+            print("round", n_rounds, t, added, "bandbad", int(bad.sum()), "dense", int(badd.sum()),
+                  fa_dense[badd][:5], sl_d[badd][:5])
+        if not added:
+            break
+    keep = np.abs(x) > 1e-12 * max(np.max(np.abs(x)), 1e-300)
+    K = B.realize(x, keep)
+    t_re = time.perf_counter()
+    # independent recheck of the realized controller
+    lam = np.linalg.eigvals(controller_matrices(K)[0]) if K.nstates else np.zeros(0)
+    stable = bool(is_stable(lam)) if dsp is None else bool(np.all(np.abs(lam) < 1.0))
+    if not stable:
+        raise SynthesisError("damping_limit: the realized controller is not stable "
+                             "(a basis with poles on the stability boundary?)")
+    f_chk = fa_dense
+
+    def sign_slack(f, kj=None):
+        kj = controller_response(K, f, dsp) if kj is None else kj
+        return _floor_slack(kj, f, _floor(f, d, above_hz), act, actuator, uncertainty, box_p)[0]
+
+    # exact repair of what the LP's finite accuracy left: Re Z_a (and L) of lam K is the
+    # convex combination of K's and of K = 0's, which is strictly passive (L / m0 = c > 0,
+    # Re Z_a + floor > 0), so a scaling lam < 1 of K removes a violation found by the refined
+    # recheck without creating another at that frequency
+    scale = 1.0
+    for _ in range(8):
+        smin, fmin = _minimum(sign_slack, f_chk)
+        if smin >= 0.0:
+            break
+        f0 = np.array([fmin])
+        s0 = float(sign_slack(f0, np.zeros(1, dtype=complex))[0])
+        lam = s0 / (s0 - smin) * (1.0 - 1e-9)
+        scale *= lam
+        A_, B_, C_, D_ = controller_matrices(K)
+        K = ct.ss(A_, B_, lam * C_, lam * D_, K.dt, inputs=["a"], outputs=["u"],
+                  name="damping_limit")
+
+    def worst_curve(f):
+        return _worst(controller_response(K, f, dsp), f, actuator, uncertainty, 1.0)[0]
+
+    def slack(f):
+        return worst_curve(f) + _floor(f, d, above_hz)
+
+    slack_min, f_crit = _minimum(slack, f_chk)
+    curve = worst_curve(f_chk)
+    if dsp is None:
+        rep = passivity(K, actuator=actuator, uncertainty=uncertainty)
+        value = float(rep.min_added_damping((f1, f2)))
+        beta = float(rep.margin)
+        method = ("LP (HiGHS) over a continuous stable basis, Re Z_a affine in K; box by "
+                  "corners (sign rows) and cutting planes (exact edge minima); recheck: "
+                  "hinf_casadi.passivity (exact beta*, refined band minimum)")
+    else:
+        value = float(_minimum(worst_curve, fb_dense)[0])
+        beta = math.nan
+        method = ("LP (HiGHS) over a discrete basis (FIR + sections with poles e^{s_p T}), "
+                  "fundamental harmonic K_eff = K_d(e^{jwT}) x ZOH x delay x filters up to "
+                  "20 fs; box by corners and cutting planes; recheck: exact box minimum "
+                  "per frequency on a 4x denser grid with Brent refinement")
+    t_end = time.perf_counter()
+    return DampingLimit(
+        ns_per_m=value, controller=K, method=method, lp_value=float(t), band_hz=(f1, f2),
+        actuator=actuator, uncertainty=uncertainty, dsp=dsp, structure_damping_ns_per_m=d,
+        above_hz=above_hz, floor_slack_ns_per_m=float(slack_min),
+        critical_frequency_hz=float(f_crit), passivity_margin=beta,
+        feedthrough_kg=float(controller_matrices(K)[3][0, 0]), basis=basis, n_basis=nb,
+        n_rounds=n_rounds, n_rows=int(rows.matrices()[0].shape[0]),
+        frequency_hz=readonly(f_chk), worst_added_damping=readonly(curve), repair_scale=scale,
+        timings={"lp": t_lp, "recheck": t_end - t_re, "total": t_end - t0})
