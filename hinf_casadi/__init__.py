@@ -61,6 +61,7 @@ from .synthesis import (
     Passivity,
     RobustStability,
     StrictlyProper,
+    damping_limit,
     synthesize,
 )
 from .uncertainty import ActuatorUncertainty
@@ -89,6 +90,7 @@ __all__ = [
     "AddedDamping",
     "MaxPoleFrequency",
     "StrictlyProper",
+    "damping_limit",
     # certificates and closed loops
     "hinf_norm",
     "certify",

@@ -7,7 +7,9 @@ Modules (one stage each):
 * :mod:`.lmi` -- full order by the Scherer LMIs (singular plants too);
 * :mod:`.regularize` -- regular approximations of singular plants;
 * :mod:`.reduction` -- balanced truncation of a controller;
-* :mod:`.fixed_order` -- fixed order k by a CasADi NLP solved with IPOPT.
+* :mod:`.fixed_order` -- fixed order k by a CasADi NLP solved with IPOPT;
+* :mod:`.limit` -- :func:`damping_limit`, the best worst-case added damping found by an
+  LP over a rich stable basis (passive, or above a structure's damping floor).
 
 Every path returns a :class:`~hinf_casadi.Design` whose ``gamma`` is the
 closed-loop H-infinity norm recomputed by :func:`hinf_casadi.certify`.
@@ -23,6 +25,7 @@ from ..design import Design
 from ..exceptions import ParameterError
 from ..plant import as_plant
 from .assumptions import AssumptionReport, check_assumptions, require_regular
+from .limit import DampingLimit, LimitBasis, damping_limit
 from .lmi import lmi_synthesis
 from .reduction import BalancedTruncation, balanced_truncation, balanced_truncation_report
 from .regularize import regularize
@@ -57,6 +60,9 @@ __all__ = [
     "AddedDamping",
     "MaxPoleFrequency",
     "StrictlyProper",
+    "damping_limit",
+    "DampingLimit",
+    "LimitBasis",
 ]
 
 #: keyword options of each full-order path

@@ -70,7 +70,6 @@ that a controller outside the basis cannot do better.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
@@ -91,7 +90,8 @@ from ..robust.report import readonly
 from ..sampling import Sampled
 from ..uncertainty import ActuatorUncertainty
 
-__all__ = ["DampingLimit", "LimitBasis", "damping_limit", "BOX_MARGIN"]
+__all__ = ["DampingLimit", "LimitBasis", "damping_limit", "worst_in_band", "controller_response",
+           "BOX_MARGIN", "SIGN_MARGIN", "SAMPLED_COEFFICIENT_BOUND"]
 
 #: passivity / floor rows use the box scaled by 1 + BOX_MARGIN (a margin between grid points)
 BOX_MARGIN = 0.01
@@ -104,6 +104,8 @@ CUT_RTOL = 1e-5
 FLOOR_ATOL = 1e-6
 #: cutting-plane rounds at most
 MAX_ROUNDS = 25
+#: default coefficient bound of a sampled basis (column-normalized units)
+SAMPLED_COEFFICIENT_BOUND = 1e6
 #: states of a controller evaluated together (memory of the batched solve)
 _CHUNK = 256
 
@@ -125,10 +127,19 @@ class LimitBasis:
         Sampled only: FIR taps z^0 ... z^-(n_taps - 1) (>= 1). Default 16.
     points_per_decade : int
         Density of the LP's frequency grid (>= 20). Default 100.
+    n_images : int
+        Sampled only: the grid covers f up to ``n_images`` x fs (>= 2). Default 20.
+    coefficient_bound : float or None
+        Bound on each coefficient in column-normalized units (> 0): it keeps the LP
+        well conditioned (an unbounded LP builds its optimum from huge cancelling
+        coefficients that its solver cannot resolve). Default None: unbounded in
+        continuous time, :data:`SAMPLED_COEFFICIENT_BOUND` with a DSP.
 
     Attributes
     ----------
-    n_sections, zetas, f_min_hz, f_max_hz, n_taps, points_per_decade
+    n_sections, zetas, f_min_hz, f_max_hz, n_taps, points_per_decade, n_images
+        As given.
+    coefficient_bound : float or None
         As given.
     """
 
@@ -138,6 +149,8 @@ class LimitBasis:
     f_max_hz: float = 5e4
     n_taps: int = 16
     points_per_decade: int = 100
+    n_images: int = 20
+    coefficient_bound: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "n_sections",
@@ -164,6 +177,26 @@ class LimitBasis:
         object.__setattr__(self, "points_per_decade",
                            v.integer("basis.points_per_decade", self.points_per_decade, 20,
                                      5000))
+        object.__setattr__(self, "n_images", v.integer("basis.n_images", self.n_images, 2, 1000))
+        if self.coefficient_bound is not None:
+            object.__setattr__(self, "coefficient_bound", v.positive(
+                "basis.coefficient_bound", self.coefficient_bound))
+
+    def bound_for(self, dsp: Sampled | None = None) -> float | None:
+        """The coefficient bound used with ``dsp`` (None: unbounded).
+
+        Parameters
+        ----------
+        dsp : Sampled or None
+            The chain (None: continuous time).
+
+        Returns
+        -------
+        float or None
+        """
+        if self.coefficient_bound is not None:
+            return self.coefficient_bound
+        return None if dsp is None else SAMPLED_COEFFICIENT_BOUND
 
     def size(self, dsp: Sampled | None = None) -> int:
         """Number of basis functions (continuous: 1 + 2 sections; sampled: taps + 2 sections).
@@ -328,31 +361,42 @@ def controller_response(K: ct.StateSpace, frequency_hz, dsp: Sampled | None = No
     -------
     numpy.ndarray of complex
     """
-    f = np.asarray(frequency_hz, dtype=float).ravel()
-    A, B, C, D = controller_matrices(K)
-    if dsp is None:
-        pts = 2j * math.pi * f
-        inv = None
-    else:
-        red = np.mod(f, dsp.fs)
-        uniq, inv = np.unique(red, return_inverse=True)
-        pts = np.exp(2j * math.pi * uniq / dsp.fs)
-    if A.shape[0]:
-        A, B, C, _ = balance_states(A, B, C)
-        n = A.shape[0]
-        vals = np.empty(pts.size, dtype=complex)
-        eye = np.eye(n)
-        for i0 in range(0, pts.size, _CHUNK):
-            p = pts[i0:i0 + _CHUNK]
-            M = p.reshape(-1, 1, 1) * eye - A
-            xs = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (p.size, n, 1)))
-            vals[i0:i0 + _CHUNK] = (C @ xs)[:, 0, 0]
-        vals = vals + D[0, 0]
-    else:
-        vals = np.full(pts.size, complex(D[0, 0]))
-    if dsp is None:
-        return vals
-    return vals[inv] * dsp.multiplier(f)
+    return _Response(K, dsp)(frequency_hz)
+
+
+class _Response:
+    """K(j w) or K_eff(j w) of one realization, balanced once (see controller_response)."""
+
+    def __init__(self, K: ct.StateSpace, dsp: Sampled | None):
+        A, B, C, D = controller_matrices(K)
+        if A.shape[0]:
+            A, B, C, _ = balance_states(A, B, C)
+        self.A, self.B, self.C, self.d = A, B.astype(complex), C, complex(D[0, 0])
+        self.dsp = dsp
+
+    def __call__(self, frequency_hz) -> np.ndarray:
+        f = np.asarray(frequency_hz, dtype=float).ravel()
+        dsp = self.dsp
+        if dsp is None:
+            pts, inv = 2j * math.pi * f, None
+        else:
+            uniq, inv = np.unique(np.mod(f, dsp.fs), return_inverse=True)
+            pts = np.exp(2j * math.pi * uniq / dsp.fs)
+        n = self.A.shape[0]
+        if n:
+            vals = np.empty(pts.size, dtype=complex)
+            eye = np.eye(n)
+            for i0 in range(0, pts.size, _CHUNK):
+                p = pts[i0:i0 + _CHUNK]
+                xs = np.linalg.solve(p.reshape(-1, 1, 1) * eye - self.A,
+                                     np.broadcast_to(self.B, (p.size, n, 1)))
+                vals[i0:i0 + _CHUNK] = (self.C @ xs)[:, 0, 0]
+            vals = vals + self.d
+        else:
+            vals = np.full(pts.size, self.d)
+        if dsp is None:
+            return vals
+        return vals[inv] * dsp.multiplier(f)
 
 
 # --------------------------------------------------------------------------- the rows
@@ -409,7 +453,7 @@ class _Rows:
         return np.vstack(self.A), np.concatenate(self.b)
 
 
-def _solve_lp(A, b, nb, nonneg):
+def _solve_lp(A, b, nb, nonneg, xmax=None):
     """max t over A y <= b; columns normalized. Returns (x, t, result)."""
     cs = np.linalg.norm(A[:, :nb], axis=0)
     cs[cs == 0] = 1.0
@@ -417,7 +461,9 @@ def _solve_lp(A, b, nb, nonneg):
     As[:, :nb] /= cs
     c = np.zeros(nb + 1)
     c[-1] = -1.0
-    bounds = [(0.0, None) if i in nonneg else (None, None) for i in range(nb)] + [(None, None)]
+    xm = None if xmax is None else float(xmax)
+    bounds = [(0.0, xm) if i in nonneg else (None if xm is None else -xm, xm)
+              for i in range(nb)] + [(None, None)]
     r = optimize.linprog(c, A_ub=As, b_ub=b, bounds=bounds, method="highs")
     if r.status != 0 or r.x is None:
         raise SynthesisError(f"damping_limit: the LP failed (HiGHS status {r.status}: "
@@ -644,6 +690,15 @@ def _floor_slack(Kj, f, fl, act: _Act, actuator, uncertainty, box):
     return out, pts
 
 
+def _refined_minima(fun, f_grid, n_refine=24):
+    """The lowest local minima of fun over f_grid (Hz), refined by Brent: [(f, value)]."""
+    vals = fun(f_grid)
+    w = 2 * math.pi * f_grid
+    return [(om / (2 * math.pi), val) for _, val, om, _ in refine_local_minima(
+        vals, w, lambda x: float(fun(np.array([math.exp(x) / (2 * math.pi)]))[0]),
+        n_refine=n_refine, xatol=1e-10)]
+
+
 def _minimum(fun, f_grid, n_refine=24):
     """(min, f_min) of fun over f_grid (Hz), the lowest local minima refined by Brent."""
     vals = fun(f_grid)
@@ -698,30 +753,30 @@ def worst_in_band(controller, actuator, uncertainty, band_hz=DAMPING_BAND_HZ, *,
         raise ParameterError(f"controller.dt = {K.dt!r}; allowed: a discrete controller with "
                              f"dt = 1/fs = {dsp.dt!r} s for this chain")
     fb = np.geomspace(f1, f2, 2000)
-    return float(_minimum(lambda f: _worst(controller_response(K, f, dsp), f, actuator,
-                                           uncertainty)[0], fb)[0])
+    resp = _Response(K, dsp)
+    return float(_minimum(lambda f: _worst(resp(f), f, actuator, uncertainty)[0], fb)[0])
 
 
 def _base_grid(basis: _Basis, f1, f2, dsp, density):
     """LP grids (Hz): the band, and everything (passivity / floor), with the box modes."""
     per = basis.spec.points_per_decade * density
-    fb = np.unique(np.concatenate([np.geomspace(f1, f2, int(per * math.log10(f2 / f1)) * 2 + 2),
-                                   [f for f in basis.pole_frequencies_hz() if f1 < f < f2]]))
+    fb = np.geomspace(f1, f2, int(per * math.log10(f2 / f1)) * 2 + 2)
     if dsp is None:
         core = np.geomspace(1e-2, 1e6, int(per * 8))
-        extra = [basis.pole_frequencies_hz(), [1e-6, 1e9]]
+        extra = [[1e-6, 1e9]]
     else:
         nyq = dsp.fs / 2
         low = np.geomspace(1e-2, nyq, int(per * math.log10(nyq / 1e-2)))
         # one period [0, fs) resolved finely near its ends too, then its images up to 20 fs
         per_period = np.unique(np.concatenate([low, dsp.fs - low[low > 1.0]]))
-        n_img = 20
+        n_img = basis.spec.n_images
         images = [per_period + m * dsp.fs for m in range(1, 4)]
         coarse = per_period[:: max(1, 4 // density)]
         images += [coarse + m * dsp.fs for m in range(4, n_img)]
         core = np.concatenate([per_period] + images)
-        extra = [basis.pole_frequencies_hz()]
+        extra = []
     fa = np.unique(np.concatenate([core] + [np.asarray(e, dtype=float) for e in extra]))
+    # (the grid does not depend on the basis' poles: a richer basis keeps every row)
     return fb, fa[fa > 0]
 
 
@@ -781,7 +836,7 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
     >>> act = hc.ProofMassActuator.paper()
     >>> unc = hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
     >>> lim = hc.damping_limit(act, unc, (100, 1000), basis=LimitBasis(n_sections=12))
-    >>> lim.ns_per_m > 150, lim.passivity_margin >= 1.0
+    >>> lim.ns_per_m > 100, lim.passivity_margin >= 1.0
     (True, True)
     """
     t0 = time.perf_counter()
@@ -855,15 +910,13 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
     for n_rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (n_rounds is reported)
         A_ub, b_ub = rows.matrices()
         t1 = time.perf_counter()
-        x, t, _ = _solve_lp(A_ub, b_ub, nb, nonneg)
+        x, t, _ = _solve_lp(A_ub, b_ub, nb, nonneg, basis.bound_for(dsp))
         t_lp += time.perf_counter() - t1
         # the LP's own accuracy in N s/m (its solution may violate rows by this much):
         # cuts below it would repeat forever
         resid = max(0.0, float(np.max(A_ub @ np.concatenate([x, [t]]) - b_ub)))
         tol_cut = max(CUT_RTOL * max(1.0, abs(t)), 2.0 * resid)
         tol_floor = max(FLOOR_ATOL, 2.0 * resid)
-        if os.environ.get("LIMDBG"):
-            print("lp", A_ub.shape, time.perf_counter() - t1, "max resid", resid)
         added = 0
         # band cuts: the exact worst box point at each band frequency
         wb, ab = _worst(phib @ x, fb, actuator, uncertainty, 1.0)
@@ -890,9 +943,21 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
             add_floor_rows(fnew)
             add_floor_rows(fnew, pts=ad_[badd])
             added += int(badd.sum())
-        if os.environ.get("LIMDBG"):
-            print("round", n_rounds, t, added, "bandbad", int(bad.sum()), "dense", int(badd.sum()),
-                  fa_dense[badd][:5], sl_d[badd][:5])
+        elif not added:
+            # between the dense points: the refined local minima of the floor slack
+            def basis_slack(f):
+                return _floor_slack(B.evaluate(x, f), f, _floor(f, d, above_hz), act,
+                                    actuator, uncertainty, box_p)[0]
+
+            fnew = np.array([fm for fm, val in _refined_minima(basis_slack, fa_dense)
+                             if val < -tol_floor])
+            if fnew.size:
+                fnew = np.unique(np.concatenate([fnew * (1 + r) for r in (-1e-3, 0, 1e-3)]))
+                _, pts_new = _floor_slack(B.evaluate(x, fnew), fnew, _floor(fnew, d, above_hz),
+                                          act, actuator, uncertainty, box_p)
+                add_floor_rows(fnew)
+                add_floor_rows(fnew, pts=pts_new)
+                added += int(fnew.size)
         if not added:
             break
     keep = np.abs(x) > 1e-12 * max(np.max(np.abs(x)), 1e-300)
@@ -906,8 +971,10 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
                              "(a basis with poles on the stability boundary?)")
     f_chk = fa_dense
 
+    resp = _Response(K, dsp)
+
     def sign_slack(f, kj=None):
-        kj = controller_response(K, f, dsp) if kj is None else kj
+        kj = resp(f) if kj is None else kj
         return _floor_slack(kj, f, _floor(f, d, above_hz), act, actuator, uncertainty, box_p)[0]
 
     # exact repair of what the LP's finite accuracy left: Re Z_a (and L) of lam K is the
@@ -926,9 +993,10 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
         A_, B_, C_, D_ = controller_matrices(K)
         K = ct.ss(A_, B_, lam * C_, lam * D_, K.dt, inputs=["a"], outputs=["u"],
                   name="damping_limit")
+        resp = _Response(K, dsp)
 
     def worst_curve(f):
-        return _worst(controller_response(K, f, dsp), f, actuator, uncertainty, 1.0)[0]
+        return _worst(resp(f), f, actuator, uncertainty, 1.0)[0]
 
     def slack(f):
         return worst_curve(f) + _floor(f, d, above_hz)

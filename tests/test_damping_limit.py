@@ -1,0 +1,163 @@
+"""damping_limit: the LP's controller is re-checked, passive, and a richer basis never loses.
+
+Coarse bases keep every test fast; the goals of issue 20 are measured by
+``benchmarks/damping_limit.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import hinf_casadi as hc
+from hinf_casadi.synthesis import DampingLimit, LimitBasis
+
+BAND = (100.0, 1000.0)
+#: a coarse continuous basis: 1 + 2 x 10 functions
+COARSE = LimitBasis(n_sections=10, points_per_decade=40)
+
+
+@pytest.fixture(scope="module")
+def act():
+    return hc.ProofMassActuator.paper()
+
+
+@pytest.fixture(scope="module")
+def unc(act):
+    return hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
+
+
+@pytest.fixture(scope="module")
+def lim(act, unc):
+    return hc.damping_limit(act, unc, BAND, basis=COARSE)
+
+
+@pytest.fixture(scope="module")
+def chain():
+    return hc.Sampled(10e3, delay_samples=1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))
+
+
+@pytest.fixture(scope="module")
+def lim_d(act, unc, chain):
+    basis = LimitBasis(n_sections=6, n_taps=4, points_per_decade=25, n_images=6)
+    return hc.damping_limit(act, unc, BAND, dsp=chain, structure_damping_ns_per_m=50.0,
+                            above_hz=1000.0, basis=basis)
+
+
+def _re_za(act, unc, kj, f, dk, dc):
+    """Re Z_a from eqs (1)-(2) at a box point, written out independently of the package."""
+    s = 2j * np.pi * f
+    k = act.stiffness + dk * unc.stiffness
+    c = act.damping + dc * unc.damping
+    return (act.mass * s * (kj * s * s + c * s + k) / (act.mass * s * s + c * s + k)).real
+
+
+def test_continuous_recheck_equals_reported_value(lim, act, unc):
+    assert isinstance(lim, DampingLimit)
+    rep = hc.passivity(lim.controller, actuator=act, uncertainty=unc)
+    assert math.isclose(rep.min_added_damping(BAND), lim.ns_per_m, rel_tol=1e-9)
+    assert lim.ns_per_m > 50.0
+    # the LP's own value is an upper estimate of the rechecked one up to grid effects
+    assert lim.ns_per_m <= lim.lp_value * (1 + 1e-3)
+
+
+def test_continuous_limit_is_passive_with_nonnegative_feedthrough(lim, act, unc):
+    rep = hc.passivity(lim.controller, actuator=act, uncertainty=unc)
+    assert rep.controller_stable
+    assert rep.margin >= 1.0
+    assert lim.passivity_margin == pytest.approx(rep.margin, rel=1e-12)
+    assert lim.feedthrough_kg >= 0.0
+    assert lim.controller.D[0, 0] >= 0.0
+    assert lim.success and lim.floor_met
+    assert lim.controller.isctime()
+
+
+def test_richer_basis_never_lowers_the_value(act, unc):
+    # geomspace(1, 5e4, 6) is a subset of geomspace(1, 5e4, 11): every coarse function is in
+    # the rich basis, and the grid does not depend on the basis
+    coarse = hc.damping_limit(act, unc, BAND, basis=LimitBasis(n_sections=6,
+                                                                points_per_decade=40))
+    rich = hc.damping_limit(act, unc, BAND, basis=LimitBasis(n_sections=11,
+                                                              points_per_decade=40))
+    assert rich.n_basis > coarse.n_basis
+    assert rich.lp_value >= coarse.lp_value * (1 - 1e-4)
+    assert rich.ns_per_m >= coarse.ns_per_m * (1 - 1e-2)
+
+
+def test_fraction_and_reduction(lim, act, unc):
+    assert lim.fraction(lim.ns_per_m / 2) == pytest.approx(0.5, rel=1e-12)
+    assert lim.fraction(lim.controller) == pytest.approx(1.0, rel=1e-9)
+    k4 = lim.reduced_controller(4)
+    assert k4.nstates == 4
+    assert np.all(np.linalg.eigvals(k4.A).real < 0)
+    assert lim.reduced_controller(lim.controller.nstates) is lim.controller
+    with pytest.raises(hc.ParameterError, match="order"):
+        lim.reduced_controller(lim.controller.nstates + 1)
+    assert "not a bound" in lim.summary()
+
+
+def test_sampled_limit_recheck_and_floor(lim_d, act, unc, chain):
+    K = lim_d.controller
+    assert K.isdtime() and math.isclose(K.dt, 1 / chain.fs)
+    assert np.all(np.abs(np.linalg.eigvals(K.A)) < 1.0)
+    # independent evaluation: python-control's K_d(z) at z = e^{j w T}, times the chain
+    f = np.geomspace(BAND[0], BAND[1], 1500)
+    kj = np.array([complex(K(np.exp(2j * np.pi * fi / chain.fs))) for fi in f])
+    kj = kj * chain.multiplier(f)
+    box = np.linspace(-1.0, 1.0, 9)
+    worst = np.min([_re_za(act, unc, kj, f, dk, dc) for dk in box for dc in box], axis=0)
+    # a 9 x 9 box grid and a grid in f can only find more than the exact minimum
+    assert worst.min() >= lim_d.ns_per_m - 1e-6
+    assert worst.min() <= lim_d.ns_per_m * (1 + 2e-3)
+    # the floor: Re Z_a >= -50 above 1 kHz, >= 0 below, for every actuator of the box
+    fa = np.geomspace(1.0, 30e3, 1500)
+    ka = np.array([complex(K(np.exp(2j * np.pi * fi / chain.fs))) for fi in fa])
+    ka = ka * chain.multiplier(fa)
+    floor = np.where(fa > 1000.0, 50.0, 0.0)
+    wa = np.min([_re_za(act, unc, ka, fa, dk, dc) for dk in box for dc in box], axis=0)
+    assert np.all(wa + floor >= -1e-6)
+    assert lim_d.floor_met and math.isnan(lim_d.passivity_margin)
+    assert lim_d.floor_slack_ns_per_m >= -1e-6
+    with pytest.raises(hc.ParameterError, match="reduced_controller"):
+        lim_d.reduced_controller(2)
+
+
+@pytest.mark.parametrize(("kwargs", "name"), [
+    ({"band_hz": (1000.0, 100.0)}, "band"),
+    ({"band_hz": (0.0, 100.0)}, "band"),
+    ({"structure_damping_ns_per_m": -1.0}, "structure_damping_ns_per_m"),
+    ({"above_hz": 0.0}, "above_hz"),
+    ({"dsp": "10 kHz"}, "dsp"),
+    ({"basis": LimitBasis}, "basis"),
+    ({"dsp": hc.Sampled(1e3), "band_hz": (100.0, 1000.0)}, "band_hz"),
+])
+def test_bad_inputs_name_the_parameter(act, unc, kwargs, name):
+    kw = {"band_hz": BAND, **kwargs}
+    band = kw.pop("band_hz")
+    with pytest.raises(hc.ParameterError, match=name):
+        hc.damping_limit(act, unc, band, **kw)
+
+
+@pytest.mark.parametrize(("kwargs", "name"), [
+    ({"n_sections": 0}, "n_sections"),
+    ({"zetas": (1.5,)}, "zetas"),
+    ({"zetas": ()}, "zetas"),
+    ({"f_min_hz": 10.0, "f_max_hz": 5.0}, "f_max_hz"),
+    ({"n_taps": 0}, "n_taps"),
+    ({"coefficient_bound": -1.0}, "coefficient_bound"),
+])
+def test_bad_basis_names_the_parameter(kwargs, name):
+    with pytest.raises(hc.ParameterError, match=name):
+        LimitBasis(**kwargs)
+
+
+def test_wrong_types_and_box(act, unc):
+    with pytest.raises(TypeError, match="actuator"):
+        hc.damping_limit("act", unc, BAND)
+    with pytest.raises(TypeError, match="uncertainty"):
+        hc.damping_limit(act, 0.5, BAND)
+    big = hc.ActuatorUncertainty.fraction(act, 0.995, 0.5)
+    with pytest.raises(hc.ParameterError, match="uncertainty"):
+        hc.damping_limit(act, big, BAND, basis=COARSE)
