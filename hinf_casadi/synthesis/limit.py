@@ -229,15 +229,21 @@ class LimitBasis:
 class _Basis:
     """Basis responses K_eff(j w) per unit coefficient and the realization of a solution."""
 
-    def __init__(self, spec: LimitBasis, dsp: Sampled | None):
+    def __init__(self, spec: LimitBasis, dsp: Sampled | None, poles=None):
         self.spec, self.dsp = spec, dsp
-        hi = spec.f_max_hz if dsp is None else min(spec.f_max_hz, 0.45 * dsp.fs)
-        lo = min(spec.f_min_hz, 0.5 * hi)
-        self.fp = np.geomspace(lo, hi, spec.n_sections)
-        # sections: (wp, zeta) pairs
-        self.sections = [(2 * math.pi * f, z) for z in spec.zetas for f in self.fp]
+        self.reals = []
+        if poles is None:
+            hi = spec.f_max_hz if dsp is None else min(spec.f_max_hz, 0.45 * dsp.fs)
+            lo = min(spec.f_min_hz, 0.5 * hi)
+            self.fp = np.geomspace(lo, hi, spec.n_sections)
+            # sections: (wp, zeta) pairs
+            self.sections = [(2 * math.pi * f, z) for z in spec.zetas for f in self.fp]
+        else:
+            # the given stable continuous poles: pairs as sections, real ones first order
+            self.sections = [(abs(p), -p.real / abs(p)) for p in poles if p.imag > 0]
+            self.reals = [-p.real for p in poles if p.imag == 0]
         self.n_head = 1 if dsp is None else spec.n_taps
-        self.size = self.n_head + 2 * len(self.sections)
+        self.size = self.n_head + 2 * len(self.sections) + len(self.reals)
         self.dsp_mult = True
 
     def pole_frequencies_hz(self) -> np.ndarray:
@@ -256,6 +262,8 @@ class _Basis:
                 wd = wp * math.sqrt(1 - z * z)
                 out[:, 1 + 2 * j] = wp * (s + z * wp) / den
                 out[:, 2 + 2 * j] = wp * wd / den
+            for r, wr in enumerate(self.reals):
+                out[:, 1 + 2 * len(self.sections) + r] = wr / (s + wr)
             return out
         T = self.dsp.dt
         zinv = np.exp(-2j * math.pi * f * T)
@@ -311,6 +319,12 @@ class _Basis:
                 blocks_a.append(np.array([[-z * wp, wd], [-wd, -z * wp]]))
                 blocks_b.append(np.array([[wp], [0.0]]))
                 blocks_c.append(np.array([[x[ia] * keep[ia], -x[ib] * keep[ib]]]))
+            for r, wr in enumerate(self.reals):
+                i = 1 + 2 * len(self.sections) + r
+                if keep[i]:
+                    blocks_a.append(np.array([[-wr]]))
+                    blocks_b.append(np.array([[wr]]))
+                    blocks_c.append(np.array([[x[i]]]))
             dt = 0
         else:
             taps = np.where(keep[:self.n_head], x[:self.n_head], 0.0)
@@ -603,17 +617,23 @@ class DampingLimit(Result):
                                 dsp=self.dsp)
         return float(val / self.ns_per_m)
 
-    def reduced_controller(self, order: int) -> ct.StateSpace:
-        """Balanced truncation of the (continuous) limit controller to ``order`` states.
+    def reduced_controller(self, order: int, *, refit: bool = True) -> ct.StateSpace:
+        """The (continuous) limit controller reduced to ``order`` states: a synthesis start.
 
-        A start for :func:`hinf_casadi.synthesize` (``init=``): the truncation keeps the
-        limit's shape where it matters most, but it is neither passive nor optimal by
-        itself; the synthesis re-checks and refines it.
+        Balanced truncation (:func:`~hinf_casadi.synthesis.balanced_truncation`) keeps
+        the limit's dominant poles; a truncation is in general not passive. With
+        ``refit`` the truncation's poles are kept and its residues and feed-through are
+        re-optimized by this limit's LP (the same band, box and floor), which gives the
+        best controller found with those poles, passive again (rechecked like the
+        limit). Pass it as ``hc.synthesize(..., init=...)``.
 
         Parameters
         ----------
         order : int
             States wanted, in [0, controller.nstates].
+        refit : bool
+            Re-optimize the residues for the floor (default True); False: the plain
+            truncation.
 
         Returns
         -------
@@ -633,7 +653,16 @@ class DampingLimit(Result):
         order = v.integer("order", order, 0, self.controller.nstates)
         if order == self.controller.nstates:
             return self.controller
-        return balanced_truncation(self.controller, order, scaling=False)
+        Kr = balanced_truncation(self.controller, order, scaling=False)
+        if not refit:
+            return Kr
+        poles = np.linalg.eigvals(Kr.A) if Kr.nstates else np.zeros(0, dtype=complex)
+        poles = np.where(np.abs(poles.imag) <= 1e-9 * np.abs(poles), poles.real, poles)
+        B = _Basis(self.basis, None, poles=poles)
+        lim = _solve(B, self.actuator, self.uncertainty, self.band_hz[0], self.band_hz[1],
+                     None, self.structure_damping_ns_per_m, self.above_hz,
+                     time.perf_counter())
+        return lim.controller
 
     def summary(self) -> str:
         """One line: the value, the chain, the floor, the basis and the recheck."""
@@ -864,7 +893,12 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
             f"uncertainty = ({uncertainty.stiffness!r} N/m, {uncertainty.damping!r} N s/m); "
             f"allowed: k_e < k0 / {1 + BOX_MARGIN:g} and c_e < c0 / {1 + BOX_MARGIN:g} "
             "(every actuator of the box, with the LP's margin, has k > 0 and c > 0)")
-    B = _Basis(basis, dsp)
+    return _solve(_Basis(basis, dsp), actuator, uncertainty, f1, f2, dsp, d, above_hz, t0)
+
+
+def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> DampingLimit:
+    """The cutting-plane LP of the module docstring over the basis B, and the recheck."""
+    basis = B.spec
     act = _act(actuator, uncertainty)
     nb = B.size
     fb, fa = _base_grid(B, f1, f2, dsp, 1)
@@ -945,7 +979,7 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
             added += int(badd.sum())
         elif not added:
             # between the dense points: the refined local minima of the floor slack
-            def basis_slack(f):
+            def basis_slack(f, x=x):
                 return _floor_slack(B.evaluate(x, f), f, _floor(f, d, above_hz), act,
                                     actuator, uncertainty, box_p)[0]
 
