@@ -89,9 +89,17 @@ def test_richer_basis_never_lowers_the_value(act, unc):
 def test_fraction_and_reduction(lim, act, unc):
     assert lim.fraction(lim.ns_per_m / 2) == pytest.approx(0.5, rel=1e-12)
     assert lim.fraction(lim.controller) == pytest.approx(1.0, rel=1e-9)
-    k4 = lim.reduced_controller(4)
+    k4 = lim.reduced_controller(4, refit=False)
     assert k4.nstates == 4
     assert np.all(np.linalg.eigvals(k4.A).real < 0)
+    # the refit keeps the truncation's poles and is passive again
+    k4p = lim.reduced_controller(4)
+    assert k4p.nstates <= 4
+    p4 = np.linalg.eigvals(k4.A)
+    for p in np.linalg.eigvals(k4p.A):
+        assert np.min(np.abs(p4 - p)) <= 1e-6 * abs(p)
+    assert hc.passivity(k4p, actuator=act, uncertainty=unc).margin >= 1.0
+    assert k4p.D[0, 0] >= 0.0
     assert lim.reduced_controller(lim.controller.nstates) is lim.controller
     with pytest.raises(hc.ParameterError, match="order"):
         lim.reduced_controller(lim.controller.nstates + 1)
