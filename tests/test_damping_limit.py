@@ -6,6 +6,7 @@ Coarse bases keep every test fast; the goals of issue 20 are measured by
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -104,6 +105,8 @@ def test_fraction_and_reduction(lim, act, unc):
     with pytest.raises(hc.ParameterError, match="order"):
         lim.reduced_controller(lim.controller.nstates + 1)
     assert "not a bound" in lim.summary()
+    rec = json.loads(json.dumps(lim.to_dict(arrays=False)))
+    assert rec["kind"] == "DampingLimit" and rec["ns_per_m"] == pytest.approx(lim.ns_per_m)
 
 
 def test_sampled_limit_recheck_and_floor(lim_d, act, unc, chain):

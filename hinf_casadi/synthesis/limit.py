@@ -42,10 +42,23 @@ The linear program (scipy.optimize.linprog, HiGHS) over (x, t):
 * continuous time: the feed-through D_K >= 0 (a positive added mass; D_K < 0 is an
   active negative mass, not passive at s -> infinity) and rows at w -> 0 and w -> inf.
 
-Rows are in N s/m (the LP's feasibility tolerance is then 1e-7 N s/m), columns are
-normalized. After each solve the controller is evaluated on a denser grid (with Brent
-refinement of the local minima); frequencies where the floor is violated are added to
-the LP's grid and it is solved again.
+Rows are in N s/m, columns are normalized. After each solve the controller is
+evaluated on a 4x denser grid and, between its points, at the Brent-refined local
+minima of the floor slack; frequencies where the floor is violated are added to the
+LP's grid and it is solved again. Sign rows ask L / m0 >= ``SIGN_MARGIN``.
+
+Conditioning. The unbounded LP builds its optimum from huge, cancelling coefficients
+of neighbouring sections (in continuous time, scaled coefficients of 1e8; the value
+still rises with the bound: 153 N s/m at 1e3, 172 at 1e4, 185 at 1e6, 192 unbounded),
+and HiGHS then leaves row violations of ~5e-3 N s/m. Two things keep the result
+exact anyway: (1) with a DSP the coefficients are bounded
+(:data:`SAMPLED_COEFFICIENT_BOUND`, column-normalized units), where the low-frequency
+rows (L has the factor k / w in front of Im K_eff, and the delay's phase must be
+compensated) are otherwise unresolvable; (2) a final exact repair: Re Z_a (and L) of
+lam K is the convex combination of those of K and of K = 0, and K = 0 is strictly
+passive (L / m0 = c > 0, Re Z_a + floor > 0), so scaling K by
+lam = s0 / (s0 - s_min) < 1 at the refined worst frequency removes what the LP's
+accuracy left (:attr:`DampingLimit.repair_scale`, typically 0.98-1).
 
 Bases
 -----
@@ -834,7 +847,7 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
         None: a continuous-time controller. A chain: the controller is K_d(z) on a DSP
         at fs, and Re Z_a is that of the fundamental harmonic of the implemented loop,
         K_eff(j w) = K_d(e^{j w T}) x ZOH x delay x filters, at every frequency up to
-        20 fs.
+        ``basis.n_images`` x fs (default 20).
     structure_damping_ns_per_m : float
         The floor d >= 0 in N s/m: the driving-point damping the structure is assumed
         to have of its own; Re Z_a >= -d where it applies (default 0: passive).
@@ -1015,13 +1028,24 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
     # convex combination of K's and of K = 0's, which is strictly passive (L / m0 = c > 0,
     # Re Z_a + floor > 0), so a scaling lam < 1 of K removes a violation found by the refined
     # recheck without creating another at that frequency
+    def reza_slack(f, kj=None):
+        kj = resp(f) if kj is None else kj
+        return _worst(kj, f, actuator, uncertainty, 1.0)[0] + _floor(f, d, above_hz)
+
     scale = 1.0
-    for _ in range(8):
-        smin, fmin = _minimum(sign_slack, f_chk)
-        if smin >= 0.0:
+    for _ in range(16):
+        worst_found = None
+        for fun in (sign_slack, reza_slack):
+            mins = _refined_minima(fun, f_chk, n_refine=64)
+            fm, sm = min(mins, key=lambda m: m[1]) if mins else (f_chk[0], 0.0)
+            if sm < 0.0:
+                worst_found = (fun, fm, sm)
+                break
+        if worst_found is None:
             break
+        fun, fmin, smin = worst_found
         f0 = np.array([fmin])
-        s0 = float(sign_slack(f0, np.zeros(1, dtype=complex))[0])
+        s0 = float(fun(f0, np.zeros(1, dtype=complex))[0])
         lam = s0 / (s0 - smin) * (1.0 - 1e-9)
         scale *= lam
         A_, B_, C_, D_ = controller_matrices(K)
@@ -1049,8 +1073,8 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
         beta = math.nan
         method = ("LP (HiGHS) over a discrete basis (FIR + sections with poles e^{s_p T}), "
                   "fundamental harmonic K_eff = K_d(e^{jwT}) x ZOH x delay x filters up to "
-                  "20 fs; box by corners and cutting planes; recheck: exact box minimum "
-                  "per frequency on a 4x denser grid with Brent refinement")
+                  f"{basis.n_images} fs; box by corners and cutting planes; recheck: exact "
+                  "box minimum per frequency on a 4x denser grid with Brent refinement")
     t_end = time.perf_counter()
     return DampingLimit(
         ns_per_m=value, controller=K, method=method, lp_value=float(t), band_hz=(f1, f2),
