@@ -1045,6 +1045,12 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
             break
         fun, fmin, smin = worst_found
         f0 = np.array([fmin])
+        if fun is reza_slack and _floor(f0, d, above_hz)[0] == 0.0:
+            # where the floor is 0 the sign of Re Z_a is that of L: repair in the sign form,
+            # whose K = 0 value (c) is not the vanishing Re Z_a of K = 0 near DC
+            s_sign = float(sign_slack(f0)[0])
+            if s_sign < 0.0:
+                fun, smin = sign_slack, s_sign
         s0 = float(fun(f0, np.zeros(1, dtype=complex))[0])
         lam = s0 / (s0 - smin) * (1.0 - 1e-9)
         scale *= lam
