@@ -996,7 +996,7 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
                 return _floor_slack(B.evaluate(x, f), f, _floor(f, d, above_hz), act,
                                     actuator, uncertainty, box_p)[0]
 
-            fnew = np.array([fm for fm, val in _refined_minima(basis_slack, fa_dense)
+            fnew = np.array([fm for fm, val in _refined_minima(basis_slack, fa_dense, 64)
                              if val < -tol_floor])
             if fnew.size:
                 fnew = np.unique(np.concatenate([fnew * (1 + r) for r in (-1e-3, 0, 1e-3)]))
@@ -1049,8 +1049,9 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
             # where the floor is 0 the sign of Re Z_a is that of L: repair in the sign form,
             # whose K = 0 value (c) is not the vanishing Re Z_a of K = 0 near DC
             s_sign = float(sign_slack(f0)[0])
-            if s_sign < 0.0:
-                fun, smin = sign_slack, s_sign
+            if s_sign >= 0.0:
+                break  # L >= 0 on the larger box: a rounding-level Re Z_a, nothing to repair
+            fun, smin = sign_slack, s_sign
         s0 = float(fun(f0, np.zeros(1, dtype=complex))[0])
         lam = s0 / (s0 - smin) * (1.0 - 1e-9)
         scale *= lam
