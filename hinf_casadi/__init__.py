@@ -68,6 +68,7 @@ from .synthesis import (
     Passivity,
     RobustStability,
     StrictlyProper,
+    damping_limit,
     synthesize,
 )
 from .uncertainty import ActuatorUncertainty
@@ -96,6 +97,7 @@ __all__ = [
     "AddedDamping",
     "MaxPoleFrequency",
     "StrictlyProper",
+    "damping_limit",
     # certificates and closed loops
     "hinf_norm",
     "certify",
