@@ -22,9 +22,11 @@ For continuous time and DSPs at 10, 20 and 40 kHz (one sample of delay, ZOH, a
 
 Writes ``implemented.json`` and ``implemented.md`` to ``--out`` (default ./bench_out;
 ``--update-results`` for the committed benchmarks/results). ``--quick``: 10 kHz and
-continuous, floors 0 and 50, orders 2 and 6, 50 structures per family::
+continuous, floors 0 and 50, orders 2 and 6, 50 structures per family; ``--rates``,
+``--floors``, ``--orders`` choose a part of the grid::
 
     python benchmarks/implemented.py [--quick] [--structures 200] [--seed 0]
+                                     [--rates c,10,20,40] [--floors 0,10,50] [--orders 2,4,6]
 """
 
 from __future__ import annotations
@@ -121,6 +123,13 @@ def run(args):
     rates = [None, 10e3] if args.quick else [None, 10e3, 20e3, 40e3]
     floors = [0.0, 50.0] if args.quick else [0.0, 10.0, 50.0]
     orders = [2, 6] if args.quick else [2, 4, 6]
+    if args.rates:
+        rates = [None if r in ("c", "continuous") else float(r) * 1e3
+                 for r in args.rates.split(",")]
+    if args.floors:
+        floors = [float(x) for x in args.floors.split(",")]
+    if args.orders:
+        orders = [int(x) for x in args.orders.split(",")]
     fams = structures(args.structures, args.seed)
     rows = []
     for fs in rates:
@@ -207,6 +216,10 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="a smaller grid (see the docstring)")
     ap.add_argument("--structures", type=int, default=200, help="per family (default 200)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rates", help="sample rates in kHz, 'c' for continuous (e.g. c,10,20)")
+    ap.add_argument("--floors", help="floors in N s/m (e.g. 0,10,50)")
+    ap.add_argument("--orders", help="design orders (e.g. 2,4,6)")
+    ap.add_argument("--stem", help="output file stem (default implemented[_quick])")
     add_out_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick and args.structures == 200:
@@ -219,7 +232,7 @@ def main(argv=None) -> int:
            "machine": f"{platform.machine()}, {os.cpu_count()} cores, load "
                       + " ".join(f"{x:.2f}" for x in os.getloadavg()),
            "total_seconds": time.perf_counter() - t0, "cells": rows}
-    stem = "implemented_quick" if args.quick else "implemented"
+    stem = args.stem or ("implemented_quick" if args.quick else "implemented")
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
     (out / f"{stem}.md").write_text(f"# Which DSP do I need? ({doc['machine']})\n\n"
                                      + markdown(rows))
