@@ -260,3 +260,18 @@ def test_dsp_design_meets_its_floor_independently(dsp_design, actuator, uncertai
     assert d.requirements[0].value <= band + 1e-6
     assert d.requirements[0].value == pytest.approx(band, rel=1e-3)
     assert d.requirements[0].value > 10.0     # a useful design, not the bare actuator
+
+
+def test_an_unstable_controller_has_no_floor_margin(plant2):
+    """K with a right-half-plane pole pair (here 508.7 Hz, the failure mode of an order-4
+    design at 20 kHz that stopped at its iteration limit) is active whatever Re Z_a says on
+    the axis: the Passivity re-check gives beta*_s = 0, so the design is refused."""
+    chain = hc.Sampled(20e3, delay_samples=1,
+                       antialias=hc.Butterworth(order=4, cutoff_fraction=0.25)).for_design()
+    w = 2 * math.pi * 508.7
+    unstable = ct.ss(ct.tf([1e-3, 0.0, 0.0], [1.0, -0.01 * w, w * w]))
+    stable = ct.ss(ct.tf([1e-9, 0.0, 0.0], [1.0, 0.01 * w, w * w]))   # nearly the bare actuator
+    req = hc.Passivity(structure_damping_ns_per_m=50.0, above_hz=1000.0, dsp=chain)
+    value, method = req.value(unstable, plant2)
+    assert value == 0.0 and "unstable" in method
+    assert req.value(stable, plant2)[0] > 0.0
