@@ -391,3 +391,14 @@ def test_ipopt_status_reported_on_failure():
     assert "Maximum_Iterations_Exceeded" in exc.value.status
     best = exc.value.best
     assert best is None or (best.stable and math.isfinite(best.gamma))
+
+
+def test_a_search_without_starts_raises_synthesis_error():
+    """No start at all (every template failed) is a SynthesisError, not an IndexError."""
+    from hinf_casadi.synthesis.fixed_order import search
+
+    class _Prob:
+        order = 3
+
+    with pytest.raises(hc.SynthesisError, match="no start for the order-3 search"):
+        search._plan(_Prob(), [], None)

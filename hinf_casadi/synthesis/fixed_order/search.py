@@ -497,6 +497,11 @@ GAMMA_START_LABELS = ("truncation", "residualization", "DC gain")
 def _plan(prob: Problem, starts: list, rng) -> list:
     """The starts to run: the ``starts`` best distinct ones, the best residualization (an
     extra start, see RESIDUAL_START_RATIO), then the random restarts."""
+    if not starts:
+        raise SynthesisError(
+            f"no start for the order-{prob.order} search: every start (truncations, "
+            "templates, the given init) failed to build a stabilizing controller; pass "
+            "init= a stabilizing controller of this order")
     plan = []
     n_starts = prob.opts.starts
     is_resid = [prob.targets is None and s.label.startswith("residualization") for s in starts]
