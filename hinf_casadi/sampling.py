@@ -41,7 +41,7 @@ from . import _validate as v
 from .exceptions import ParameterError
 
 __all__ = ["Butterworth", "Sampled", "MAX_ORDER", "METHODS", "FAST_MODE_POLICIES",
-           "FILTER_POSITIONS", "zoh_response", "delay_response"]
+           "FILTER_POSITIONS", "zoh_response", "delay_response", "structure_damping_floor"]
 
 #: discretizations of the controller
 METHODS = ("tustin", "zoh", "foh")
@@ -253,6 +253,29 @@ def _freq(frequency_hz) -> np.ndarray:
     if not np.all(np.isfinite(f)) or np.any(f < 0):
         raise ParameterError(f"frequency_hz = {frequency_hz!r}; allowed: finite values >= 0 Hz")
     return f
+
+
+def structure_damping_floor(frequency_hz, structure_damping_ns_per_m: float,
+                            above_hz: float | None = None) -> np.ndarray:
+    """The driving-point damping a structure is assumed to bring, N s/m, at each frequency.
+
+    ``structure_damping_ns_per_m`` at f >= ``above_hz`` and 0 below (at every frequency
+    when ``above_hz`` is None): the floor of a sampled-passivity certificate and of
+    ``Passivity(structure_damping_ns_per_m=..., above_hz=...)``.
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+    structure_damping_ns_per_m : float
+    above_hz : float or None
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    f = np.asarray(frequency_hz, dtype=float)
+    d = float(structure_damping_ns_per_m)
+    return np.full(f.shape, d) if above_hz is None else np.where(f >= above_hz, d, 0.0)
 
 
 def zoh_response(frequency_hz, fs: float) -> np.ndarray:

@@ -101,7 +101,7 @@ from .._result import Result
 from ..exceptions import ParameterError
 from ..lft import controller_matrices
 from ..models import ProofMassActuator
-from ..sampling import Sampled, zoh_response
+from ..sampling import Sampled, structure_damping_floor, zoh_response
 from ..structures import Structure, as_structure
 from ..uncertainty import ActuatorUncertainty
 from .passivity import _worst_on_box, box_limit
@@ -266,8 +266,7 @@ class SampledPassivityReport(Result):
 
     def floor(self, frequency_hz) -> np.ndarray:
         """The assumed floor at ``frequency_hz`` (Hz), N s/m."""
-        return _floor(np.asarray(frequency_hz, dtype=float), self.floor_ns_per_m,
-                      self.floor_above_hz)
+        return structure_damping_floor(frequency_hz, self.floor_ns_per_m, self.floor_above_hz)
 
     def max_deficit_ns_per_m(self, band_hz=None) -> float:
         """Largest deficit d(f) (N s/m), over ``band_hz`` (Hz) or every frequency.
@@ -489,13 +488,6 @@ def _impedance(st, f: np.ndarray) -> np.ndarray:
 
 def _fmt(x: float) -> str:
     return "inf" if math.isinf(x) else f"{x:.4g}"
-
-
-def _floor(f, value, above_hz):
-    f = np.asarray(f, dtype=float)
-    if above_hz is None:
-        return np.full(f.shape, float(value))
-    return np.where(f >= above_hz, float(value), 0.0)
 
 
 # --------------------------------------------------------------------------- computation
@@ -809,9 +801,9 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
     def meets(box):
         with np.errstate(divide="ignore", invalid="ignore"):
             df, da, *_ = curve(box)
-        ok_f = np.all(df <= _floor(f_fold, floor, above_hz) + DEFICIT_TOL)
+        ok_f = np.all(df <= structure_damping_floor(f_fold, floor, above_hz) + DEFICIT_TOL)
         fa = np.abs(f_fold[:, None] + n[None, :] * fs)
-        ok_a = np.all(da <= _floor(fa, floor, above_hz) + DEFICIT_TOL)
+        ok_a = np.all(da <= structure_damping_floor(fa, floor, above_hz) + DEFICIT_TOL)
         return bool(ok_f and ok_a)
 
     if not k_stable or not np.all(np.isfinite(d_all)) or not meets(0.0):

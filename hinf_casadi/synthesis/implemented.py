@@ -55,6 +55,7 @@ import numpy as np
 
 from ..lft import as_controller, controller_matrices
 from ..robust.passivity import _kjw, _worst_on_box, box_limit
+from ..sampling import structure_damping_floor
 
 __all__ = ["FLOOR_TOL_NS_PER_M", "CHECK_FS_MULTIPLE", "CHECK_MIN_HZ", "prototype_rad_s",
            "effective_response", "worst_impedance", "floor_ns_per_m", "check_grid",
@@ -242,9 +243,7 @@ def floor_ns_per_m(frequency_hz, structure_damping_ns_per_m: float = 0.0,
     -------
     numpy.ndarray
     """
-    f = np.asarray(frequency_hz, dtype=float)
-    d = float(structure_damping_ns_per_m)
-    allowed = np.full(f.shape, d) if above_hz is None else np.where(f >= above_hz, d, 0.0)
+    allowed = structure_damping_floor(frequency_hz, structure_damping_ns_per_m, above_hz)
     return np.maximum(allowed, FLOOR_TOL_NS_PER_M)
 
 

@@ -399,11 +399,12 @@ class Passivity(_BoxRequirement):
         from .implemented import floor_margin
 
         A = controller_matrices(controller)[0]
-        if A.size and float(np.max(np.linalg.eigvals(A).real)) >= 0.0:
+        re_max = float(np.max(np.linalg.eigvals(A).real)) if A.size else -math.inf
+        if re_max >= 0.0:
             # an unstable K (Tustin keeps the sign: K_d unstable too) is active whatever
             # Re Z_a says on the axis; the floor margin is 0
             return 0.0, ("floor margin beta*_s = 0: the controller is unstable (max Re pole "
-                         f"{float(np.max(np.linalg.eigvals(A).real)):.4g} rad/s)")
+                         f"{re_max:.4g} rad/s)")
         b, _ = floor_margin(controller, plant.actuator, self._box_of(plant), self.dsp,
                             self.structure_damping_ns_per_m, self.above_hz)
         if self.dsp is None:
