@@ -387,6 +387,27 @@ def summarize_requirements(rows):
     return out
 
 
+def compare_rechecked(rows, rtol=1e-6):
+    """Per (design, k): the new engine's re-checked value against the old one's (both by
+    this tree's rules). A design whose every requirement is met beats one that misses any;
+    between two that meet them, the larger worst-case damping wins (within ``rtol``)."""
+    by = {(r["design_engine"], r["kind"], r["order"]): r for r in rows}
+    out = []
+    for kind, k in sorted({(r["kind"], r["order"]) for r in rows}):
+        new, old = by.get(("new", kind, k)), by.get(("old", kind, k))
+        if new is None or old is None:
+            continue
+        new_ok, old_ok = all(new["recheck_met"]), all(old["recheck_met"])
+        if new_ok != old_ok:
+            verdict = new_ok
+        else:
+            verdict = new["recheck_value"] >= old["recheck_value"] * (1 - rtol)
+        out.append({"kind": kind, "order": k, "new": new["recheck_value"], "new_met": new_ok,
+                    "old": old["recheck_value"], "old_met": old_ok,
+                    "new_at_least_as_good": bool(verdict)})
+    return out
+
+
 def _md(report):
     lines = ["# Issue 22 engine benchmark", "", f"Command: `{report['command']}`  ",
              f"Date: {report['date']}; {report['machine']}; load average at start "
@@ -455,6 +476,17 @@ def _md(report):
             lines.append(f"| {r['design_engine']} | {r['kind']} | {r['order']} | "
                          f"{r['recheck_value']:.6f} | {r['recheck_met']} | {r['D_K']:.6g} |")
         lines.append("")
+    cmp = report.get("requirements_compare")
+    if cmp:
+        lines += ["### New against old (re-checked values; a design that meets every requirement "
+                  "beats one that misses any)", "",
+                  "| design | k | new (N s/m) | met | old (N s/m) | met | new at least as good |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in cmp:
+            lines.append(f"| {r['kind']} | {r['order']} | {r['new']:.4f} | {r['new_met']} | "
+                         f"{r['old']:.4f} | {r['old_met']} | "
+                         f"{'yes' if r['new_at_least_as_good'] else 'NO'} |")
+        lines.append("")
     return "\n".join(lines) + "\n"
 
 
@@ -514,6 +546,7 @@ def main(argv=None):
         tmp.write_text(json.dumps([r for r in rows if r.get("pass") == "timed"]))
         report["requirements_recheck"] = _run_worker(ROOT, ["recheck", "--recheck", str(tmp)],
                                                      600.0, "recheck")[0]
+        report["requirements_compare"] = compare_rechecked(report["requirements_recheck"])
     if "compleib" in a.parts:
         out_dir = RESULTS if a.update_results else Path(a.out)
         out_dir.mkdir(parents=True, exist_ok=True)
