@@ -90,6 +90,11 @@ from scipy.linalg import lapack
 from .exceptions import CertificateError, ParameterError
 from .lft import balance_states, is_stable
 
+try:  # the compiled SLICOT wrapper, for AB13DD's candidate peak (step 0)
+    from slycot import _wrapper as _slicot
+except ImportError:  # pragma: no cover - slycot is a dependency
+    _slicot = None
+
 __all__ = ["NormCertificate", "LoopCertificate", "hinf_norm", "hinf_norm_certificate",
            "certify"]
 
@@ -118,6 +123,10 @@ POLISH_STARTS = 3
 #: a level test whose largest double-precision value exceeds the level by more than this
 #: (relative) made progress without refinement: polish it and test again
 PROGRESS_MARGIN = 1e-6
+#: relative tolerance passed to AB13DD for its candidate peak (the certificate's
+#: accuracy comes from the level tests, not from this)
+AB13DD_TOL = 1e-10
+_FPEAK0 = np.array([0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -168,6 +177,12 @@ class NormCertificate:
         requires it to be at most ``PLAIN_ERROR_MAX`` = 1e-3.
     message : str
         Human-readable account of how the result was obtained.
+    path : str
+        How the level tests were started: ``"ab13dd"`` (SLICOT AB13DD's peak
+        frequency certified by one level test), ``"ab13dd+tests"`` (more level
+        tests from AB13DD's peak were needed), ``"search"`` (the initial search of
+        step 3: the candidate was not used, unavailable or not certified), ``"none"``
+        (no level test: empty, static or unstable system).
     """
 
     value: float
@@ -185,6 +200,7 @@ class NormCertificate:
     evaluation_error: float
     plain_error: float
     message: str
+    path: str = "none"
 
 
 # --------------------------------------------------------------------------- helpers
@@ -614,6 +630,34 @@ def _polish(f, starts, gtol, max_iter=40):
     return best_w, best_s
 
 
+def _passes(found, rtol):
+    """Whether the result tuple of :func:`_level_tests` certifies the value within ``rtol``."""
+    value, _, upper, tested, _, _, err, e_plain = found
+    return bool(tested and err <= 0.25 * rtol and e_plain <= PLAIN_ERROR_MAX
+                and upper <= (1.0 + rtol) * value)
+
+
+def _ab13dd_peak(As, Bs, Cs, D):
+    """SLICOT AB13DD's peak frequency of the scaled realization: a candidate, or None.
+
+    Called through slycot's compiled wrapper (no equilibration: the realization is
+    already scaled and balanced). ``None`` when slycot is unavailable, AB13DD
+    reports an error, or the peak is not at a finite frequency >= 0.
+    """
+    if _slicot is None:
+        return None
+    n, m, p = As.shape[0], Bs.shape[1], Cs.shape[0]
+    try:
+        fpeak, _, info = _slicot.ab13dd("C", "I", "N", "D" if D.any() else "Z", n, m, p,
+                                        _FPEAK0, As, np.eye(n), Bs, Cs, D, AB13DD_TOL)
+    except Exception:  # noqa: BLE001 - any failure of the candidate means: no candidate
+        return None
+    if info != 0 or not fpeak[1] > 0:
+        return None
+    w = float(fpeak[0]) / float(fpeak[1])
+    return w if 0.0 <= w < math.inf else None
+
+
 def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
     """Steps 3-6 on the scaled realization with evaluator ``f``.
 
@@ -670,6 +714,18 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
         if sp > lower:
             lower, w_peak = sp, wp
 
+    return _level_tests(f, As, Bs, Cs, D, lower, w_peak, rtol, max_iter)
+
+
+def _level_tests(f, As, Bs, Cs, D, lower, w_peak, rtol, max_iter):
+    """Steps 4-6 from the attained lower bound ``lower`` = sigma_max(G(j w_peak)) (scaled).
+
+    The certificate rests on these tests alone: where the start comes from (step 3, or
+    an outside candidate such as AB13DD's peak) changes the work, not the result's
+    validity. Returns ``(value, w_peak, upper, tested, iterations, axis, err, e_plain)``.
+    """
+    sd = f.sd
+    gtol = 1e-5 * rtol
     # ---- steps 4-6: level tests, decided on refined evaluations. The current peak is
     # refined together with the test's decisive points (one batch per test).
     half = 0.5 * rtol
@@ -731,7 +787,8 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
 # --------------------------------------------------------------------------- public API
 
 
-def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> NormCertificate:
+def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
+                          candidate: bool = True) -> NormCertificate:
     """H-infinity norm of a continuous-time system with certified bounds.
 
     Computes ||G||_inf = sup_w sigma_max(G(j w)) for G(s) = C (sI - A)^-1 B + D
@@ -748,7 +805,13 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         Relative accuracy, in [1e-12, 0.1]: on success the true norm is in
         ``[value, (1 + rtol) * value]``.
     max_iter : int
-        Maximum number of Hamiltonian level tests (>= 1).
+        Maximum number of Hamiltonian level tests (>= 1) of each path.
+    candidate : bool
+        Start the level tests from the peak frequency that SLICOT AB13DD
+        (slycot) returns for the scaled realization (module docstring, step 0).
+        The candidate only decides where the tests start: if they do not
+        certify from it, the full search (step 3) runs. ``False``: the full
+        search only.
 
     Returns
     -------
@@ -783,15 +846,17 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         raise ParameterError(f"rtol = {rtol!r}; allowed range: [1e-12, 0.1]")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ParameterError(f"max_iter = {max_iter!r}; allowed range: integer >= 1")
+    if not isinstance(candidate, (bool, np.bool_)):
+        raise ParameterError(f"candidate = {candidate!r}; allowed values: True, False")
     A, B, C, D = _as_statespace(sys)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     sd = _smax(D) if D.size else 0.0
 
     def result(value, omega, lower, upper, certified, stable, abscissa, it, ev, w0, axis, err,
-               err_plain, msg):
+               err_plain, msg, path="none"):
         return NormCertificate(float(value), float(omega), float(lower), float(upper), rtol_f,
                                bool(certified), bool(stable), float(abscissa), int(it), int(ev),
-                               float(w0), float(axis), float(err), float(err_plain), msg)
+                               float(w0), float(axis), float(err), float(err_plain), msg, path)
 
     if m == 0 or p == 0:
         return result(0.0, 0.0, 0.0, 0.0, True, True, -math.inf, 0, 0, 1.0, math.nan, 0.0, 0.0,
@@ -818,7 +883,23 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
     ps = poles / w0
 
     f = _evaluator(As, Bs, Cs, D, sd, ps, V, ex)
-    found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
+    found, path, it0 = None, "search", 0
+    if candidate:
+        # fast path (step 0): AB13DD's peak as the start of the level tests. Only its
+        # frequency is used; the value is ours, and the certificate is the level test.
+        wc = _ab13dd_peak(As, Bs, Cs, D)
+        if wc is not None:
+            vc = float(f(np.array([wc]))[0])
+            if vc > sd * (1.0 + D_NEAR):  # else step 3's grid near sigma_max(D) is needed
+                found = _level_tests(f, As, Bs, Cs, D, vc, wc, rtol_f, max_iter)
+                it0 = found[4]
+                if _passes(found, rtol_f) and not (f.modal and found[7] > MODAL_ERROR_MAX):
+                    path = "ab13dd" if it0 == 1 else "ab13dd+tests"
+                    it0 = 0
+                else:
+                    found = None  # not certified from the candidate: the full search
+    if found is None:
+        found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
     count = f.count
     if f.modal and found is not None and not found[7] <= MODAL_ERROR_MAX:
         # the modal evaluations were less accurate than they must be: dense solves
@@ -826,12 +907,12 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
         count += f.count
     if found is None:
-        return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, 0, count, w0, math.nan,
-                      0.0, 0.0, "G(s) = 0 identically (vanishes at n + 2 frequencies)")
+        return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, it0, count, w0, math.nan,
+                      0.0, 0.0, "G(s) = 0 identically (vanishes at n + 2 frequencies)", path)
     value, w_peak, upper, tested, it, axis, err, e_plain = found
+    it += it0
     lower = value  # refined sigma_max(G(j w_peak)): an attained value
-    certified = (tested and err <= 0.25 * rtol_f and e_plain <= PLAIN_ERROR_MAX
-                 and upper <= (1.0 + rtol_f) * value)
+    certified = _passes(found, rtol_f)
     if certified:
         msg = (f"certified: {value:.10g} <= ||G||_inf <= {upper:.10g} after {it} level "
                f"test(s); estimated evaluation error {err:.1e}")
@@ -845,7 +926,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         msg = (f"NOT certified within rtol = {rtol_f:g} after {it} level tests; "
                f"{value:.10g} is an attained lower bound")
     return result(value, w_peak * w0, lower, upper, certified, True, abscissa, it, count, w0,
-                  axis, err, e_plain, msg)
+                  axis, err, e_plain, msg, path)
 
 
 def hinf_norm(sys, rtol: float = 1e-6) -> tuple[float, float]:
