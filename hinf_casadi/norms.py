@@ -123,9 +123,10 @@ POLISH_STARTS = 3
 #: a level test whose largest double-precision value exceeds the level by more than this
 #: (relative) made progress without refinement: polish it and test again
 PROGRESS_MARGIN = 1e-6
-#: relative tolerance passed to AB13DD for its candidate peak (the certificate's
-#: accuracy comes from the level tests, not from this)
-AB13DD_TOL = 1e-10
+#: relative tolerance passed to AB13DD for its candidate peak, as a fraction of rtol (at
+#: least 1e-10): the candidate must be within rtol / 2 of the peak for one level test
+#: to certify it; the certificate's accuracy comes from the level tests, not from this
+AB13DD_TOL = 0.1
 _FPEAK0 = np.array([0.0, 1.0])
 
 
@@ -280,9 +281,9 @@ def _eig_with_vectors(A):
     if info != 0:
         return np.linalg.eigvals(A), None
     V = vr.astype(complex)
-    # a complex pair is stored as (real part, imaginary part) of the first vector
-    j = np.flatnonzero(wi > 0)
-    if j.size:
+    # a complex pair is stored as (real part, imaginary part) of the first vector (a loop
+    # over the pairs: cheaper than fancy indexing for the small n of interest)
+    for j in np.flatnonzero(wi > 0).tolist():
         V[:, j] += 1j * vr[:, j + 1]
         V[:, j + 1] = V[:, j].conj()
     return wr + 1j * wi, V
@@ -518,8 +519,8 @@ def _evaluator(As, Bs, Cs, D, sd, ps, V, ex):
     return _Dense(As, Bs, Cs, D, sd)
 
 
-def _hamiltonian_eigs(A, B, C, D, g):
-    """Eigenvalues of the level-g Hamiltonian (module docstring, step 4).
+def _hamiltonian_matrix(A, B, C, D, g):
+    """The level-g Hamiltonian (module docstring, step 4), Fortran-ordered.
 
     (C~' S^-1 C~ is formed as C~'C~ + (D~'C~)' R^-1 (D~'C~), one solve with R.)
     """
@@ -530,7 +531,7 @@ def _hamiltonian_eigs(A, B, C, D, g):
     b1, c1 = B.ravel(), Cg.ravel()
     nb, nc = float(b1 @ b1), float(c1 @ c1)
     beta2 = math.sqrt(nc / nb) if nb > 0 and nc > 0 else 1.0
-    H = np.empty((2 * n, 2 * n))
+    H = np.empty((2 * n, 2 * n), order="F")  # LAPACK's layout: dgeev needs no copy
     if D.any():
         Dg = D * ig
         DC = Dg.T @ Cg
@@ -538,18 +539,25 @@ def _hamiltonian_eigs(A, B, C, D, g):
         _, _, X, info = lapack.dgesv(R, np.hstack([DC, B.T]))
         if info != 0:
             X = np.linalg.solve(R, np.hstack([DC, B.T]))
-        Ah = A + B @ X[:, :n]
+        X1 = X[:, :n]
+        Ah = A + B @ X1
         H[:n, n:] = B @ X[:, n:] * beta2
-        H[n:, :n] = (Cg.T @ Cg + DC.T @ X[:, :n]) * (-1.0 / beta2)
+        H[n:, :n] = (Cg.T @ Cg + DC.T @ X1) * (-1.0 / beta2)
     else:
         Ah = A
         H[:n, n:] = B @ B.T * beta2
         H[n:, :n] = Cg.T @ Cg * (-1.0 / beta2)
     H[:n, :n] = Ah
     H[n:, n:] = -Ah.T
-    wr, wi, _, _, info = lapack.dgeev(H, compute_vl=0, compute_vr=0)
+    return H
+
+
+def _hamiltonian_eigs(A, B, C, D, g):
+    """Eigenvalues of the level-g Hamiltonian (:func:`_hamiltonian_matrix`), LAPACK dgeev."""
+    wr, wi, _, _, info = lapack.dgeev(_hamiltonian_matrix(A, B, C, D, g), compute_vl=0,
+                                      compute_vr=0, overwrite_a=1)
     if info != 0:
-        return np.linalg.eigvals(H)
+        return np.linalg.eigvals(_hamiltonian_matrix(A, B, C, D, g))
     return wr + 1j * wi
 
 
@@ -637,7 +645,7 @@ def _passes(found, rtol):
                 and upper <= (1.0 + rtol) * value)
 
 
-def _ab13dd_peak(As, Bs, Cs, D):
+def _ab13dd_peak(As, Bs, Cs, D, tol):
     """SLICOT AB13DD's peak frequency of the scaled realization: a candidate, or None.
 
     Called through slycot's compiled wrapper (no equilibration: the realization is
@@ -649,7 +657,7 @@ def _ab13dd_peak(As, Bs, Cs, D):
     n, m, p = As.shape[0], Bs.shape[1], Cs.shape[0]
     try:
         fpeak, _, info = _slicot.ab13dd("C", "I", "N", "D" if D.any() else "Z", n, m, p,
-                                        _FPEAK0, As, np.eye(n), Bs, Cs, D, AB13DD_TOL)
+                                        _FPEAK0, As, np.eye(n), Bs, Cs, D, tol)
     except Exception:  # noqa: BLE001 - any failure of the candidate means: no candidate
         return None
     if info != 0 or not fpeak[1] > 0:
@@ -737,33 +745,55 @@ def _level_tests(f, As, Bs, Cs, D, lower, w_peak, rtol, max_iter):
         it += 1
         level = max(lower * (1.0 + half), sd * (1.0 + D_LEVEL_MARGIN))
         lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
-        # candidates (sorted, repeats kept: a repeat costs one evaluation) and midpoints:
-        # geometric, arithmetic next to w = 0
-        cand = np.sort(np.abs(lams.imag))
-        head = [w_peak] if math.isfinite(w_peak) else []
-        i0 = int(np.searchsorted(cand, 0.0, side="right"))
-        if i0 < cand.size:
-            head.append(0.5 * float(cand[i0]))
-        pts = np.concatenate([head, cand, np.sqrt(cand[:-1] * cand[1:])])
+        # candidates (sorted; exact repeats, e.g. of a conjugate pair, dropped: they are the
+        # same point) and midpoints: geometric, arithmetic next to w = 0
+        # (a real matrix: |Im| of the eigenvalues is the set of Im >= 0)
+        cand = np.unique(lams.imag[lams.imag >= 0.0])
+        nc = cand.size
+        # points: [w_peak (if finite)], the arithmetic midpoint next to 0, the candidates
+        # and their geometric midpoints
+        h = 1 if math.isfinite(w_peak) else 0
+        z = 1 if nc and cand[0] == 0.0 else 0  # (unique and sorted: a zero comes first)
+        mid0 = z < nc
+        pts = np.empty(h + mid0 + 2 * nc - 1 if nc else h)
+        if h:
+            pts[0] = w_peak
+        if mid0:
+            pts[h] = 0.5 * cand[z]
+        k0 = h + mid0
+        pts[k0:k0 + nc] = cand
+        if nc > 1:
+            np.sqrt(cand[:-1] * cand[1:], out=pts[k0 + nc:])
         vals = f(pts)
         j = int(vals.argmax())
         if vals[j] <= level * (1.0 + max(PROGRESS_MARGIN, 10.0 * e_plain)):
             # refine the peak and the three largest, then every point that the observed
             # double-precision error could lift to the level
-            acc = np.full(pts.size, -math.inf)
-            done = np.zeros(pts.size, dtype=bool)
             todo = vals.argsort()[-3:]
-            if math.isfinite(w_peak) and 0 not in todo:
+            if h and 0 not in todo.tolist():
                 todo = np.append(todo, 0)
-            while todo.size:
-                s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+            s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+            err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
+            more = vals * (1.0 + 10.0 * e_plain) >= level
+            more[todo] = False
+            if more.any():
+                acc = np.full(pts.size, -math.inf)
+                done = np.zeros(pts.size, dtype=bool)
                 acc[todo], done[todo] = s_, True
-                err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
-                todo = np.flatnonzero((vals * (1.0 + 10.0 * e_plain) >= level) & ~done)
-            j = int(acc.argmax())
-            if acc[j] > value:
-                value, w_value = float(acc[j]), float(pts[j])
-            if acc[j] < level:
+                todo = np.flatnonzero(more)
+                while todo.size:
+                    s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+                    acc[todo], done[todo] = s_, True
+                    err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
+                    todo = np.flatnonzero((vals * (1.0 + 10.0 * e_plain) >= level) & ~done)
+                j = int(acc.argmax())
+                a_j = float(acc[j])
+            else:
+                q = int(s_.argmax())
+                j, a_j = int(todo[q]), float(s_[q])
+            if a_j > value:
+                value, w_value = a_j, float(pts[j])
+            if a_j < level:
                 if level <= (1.0 + rtol) * value:
                     upper, tested = level, True
                     break
@@ -887,7 +917,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
     if candidate:
         # fast path (step 0): AB13DD's peak as the start of the level tests. Only its
         # frequency is used; the value is ours, and the certificate is the level test.
-        wc = _ab13dd_peak(As, Bs, Cs, D)
+        wc = _ab13dd_peak(As, Bs, Cs, D, max(1e-10, AB13DD_TOL * rtol_f))
         if wc is not None:
             vc = float(f(np.array([wc]))[0])
             if vc > sd * (1.0 + D_NEAR):  # else step 3's grid near sigma_max(D) is needed
