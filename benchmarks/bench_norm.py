@@ -27,6 +27,11 @@ Timing: the methods of one system are called in interleaved rounds (one call of 
 round, after a warm-up), so that load on a shared machine hits all of them alike; reported
 are the median per call, the interquartile range and the ratio of medians to the baseline
 (AB13DD via ``control.linfnorm``; slycot's ``ab13dd`` called directly is listed too).
+"AB13DD start" is ``hinf_norm_certificate(sys, ab13dd_start=True)``: AB13DD's peak
+frequency (slycot, compiled wrapper) as the start of the certifying level tests instead of
+hinf_norm's own initial search; "path" says whether one level test certified it
+(``ab13dd``), more were needed (``ab13dd+tests``) or the search ran after all (``search``),
+and "rel. diff" is its value relative to hinf_norm's.
 The Riccati rows compare ``synthesize(plant)`` (assumption checks, scaling, gamma
 bisection, SB10AD job=4 controller, certificate) and ``riccati_gamma_opt`` alone with
 ``slycot.sb10ad(job=1)`` on the same scaled plant (``scale_plant`` defaults, bisection from
@@ -213,14 +218,22 @@ def bench_norms(syss, repeats):
     rows = []
     for name, G in syss.items():
         funs = {"ab13dd": lambda s=G: ct.linfnorm(s), "ab13dd_slycot": ab13dd_direct(G),
-                "hinf_norm": lambda s=G: hc.hinf_norm(s)}
+                "hinf_norm": lambda s=G: hc.hinf_norm(s),
+                "ab13dd_start": lambda s=G: hc.norms.hinf_norm_certificate(s, ab13dd_start=True)}
         samples = interleaved(funs, repeats)
         cert = hc.norms.hinf_norm_certificate(G)
+        cert_ab = hc.norms.hinf_norm_certificate(G, ab13dd_start=True)
         ab_val, ab_w = ct.linfnorm(G)
         row = {"system": name, "nstates": G.nstates, "ninputs": G.ninputs,
                "noutputs": G.noutputs, "value": cert.value, "omega_peak": cert.omega_peak,
                "upper": cert.upper, "certified": cert.certified,
                "iterations": cert.iterations, "evaluations": cert.evaluations,
+               "path": cert.path, "ab13dd_start": {
+                   "value": cert_ab.value, "omega_peak": cert_ab.omega_peak,
+                   "upper": cert_ab.upper, "certified": cert_ab.certified,
+                   "path": cert_ab.path, "iterations": cert_ab.iterations,
+                   "evaluations": cert_ab.evaluations,
+                   "rel_diff_hinf_norm": (cert_ab.value - cert.value) / cert.value},
                "ab13dd_value": float(ab_val), "ab13dd_omega": float(ab_w),
                "rel_diff_ab13dd": (float(ab_val) - cert.value) / cert.value,
                "times": {k: summary(v) for k, v in samples.items()}}
@@ -232,12 +245,16 @@ def bench_norms(syss, repeats):
             ex_ab = exact_sigma(G, float(ab_w))
             row["exact_at_peak"] = ex_ours
             row["hinf_norm_value_error"] = (cert.value - ex_ours) / ex_ours
+            ex_start = exact_sigma(G, cert_ab.omega_peak)
+            row["ab13dd_start"]["value_error"] = (cert_ab.value - ex_start) / ex_start
             row["ab13dd_value_error"] = (float(ab_val) - ex_ab) / ex_ab
         rows.append(row)
         t = row["times"]
         print(f"{name:13s} n={G.nstates:2d}  ab13dd {t['ab13dd']['median_ms']:.3f} ms  "
               f"hinf_norm {t['hinf_norm']['median_ms']:.3f} ms  "
               f"ratio {t['hinf_norm']['ratio_ab13dd']:.2f}  "
+              f"AB13DD start {t['ab13dd_start']['median_ms']:.3f} ms "
+              f"({t['ab13dd_start']['ratio_ab13dd']:.2f}, {cert_ab.path})  "
               f"rel diff {row['rel_diff_ab13dd']:.1e}", flush=True)
     return rows
 
@@ -279,8 +296,9 @@ def markdown(doc):
          f"Goal: hinf_norm <= {GOAL_NORM} x AB13DD (control.linfnorm) on the paper's loops; "
          f"synthesize(plant) <= {GOAL_RICCATI} x SB10AD job=1.", "",
          "| system | n | AB13DD [ms] median (IQR) | slycot ab13dd [ms] | hinf_norm [ms] median "
-         "(IQR) | x AB13DD | goal | gamma | rel. diff AB13DD | level tests | evaluations |",
-         "|---|---|---|---|---|---|---|---|---|---|---|"]
+         "(IQR) | x AB13DD | goal | gamma | rel. diff AB13DD | level tests | evaluations | "
+         "AB13DD start [ms] | x AB13DD | path (tests) | rel. diff |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in doc["norms"]:
         t = r["times"]
         paper = r["system"].startswith("paper")
@@ -289,11 +307,16 @@ def markdown(doc):
                  f"({t['ab13dd']['iqr_ms']:.3f}) | {t['ab13dd_slycot']['median_ms']:.3f} | "
                  f"{t['hinf_norm']['median_ms']:.3f} ({t['hinf_norm']['iqr_ms']:.3f}) | "
                  f"{t['hinf_norm']['ratio_ab13dd']:.2f} | {ok} | {r['value']:.10g} | "
-                 f"{r['rel_diff_ab13dd']:.1e} | {r['iterations']} | {r['evaluations']} |")
+                 f"{r['rel_diff_ab13dd']:.1e} | {r['iterations']} | {r['evaluations']} | "
+                 f"{t['ab13dd_start']['median_ms']:.3f} | "
+                 f"{t['ab13dd_start']['ratio_ab13dd']:.2f} | "
+                 f"{r['ab13dd_start']['path']} ({r['ab13dd_start']['iterations']}) | "
+                 f"{r['ab13dd_start']['rel_diff_hinf_norm']:.1e} |")
     for r in doc["norms"]:
         if "ab13dd_value_error" in r:
             L.append(f"\n{r['system']}: sigma_max in exact rational arithmetic at the reported "
-                     f"peaks: hinf_norm's value off by {r['hinf_norm_value_error']:.1e}, "
+                     f"peaks: hinf_norm's value off by {r['hinf_norm_value_error']:.1e} "
+                     f"({r['ab13dd_start']['value_error']:.1e} with AB13DD's start), "
                      f"AB13DD's by {r['ab13dd_value_error']:.1e} (relative).")
     ric = doc["riccati"]
     L += ["", "| Riccati path | median [ms] (IQR) | x SB10AD job=1 | goal |", "|---|---|---|---|"]

@@ -63,6 +63,16 @@ systems:
    certified instead of returning a wrong number. Where ``longdouble`` is
    plain double, the check is weaker.
 
+**Optional start** (``ab13dd_start=True``): the peak frequency that SLICOT
+AB13DD (slycot's compiled wrapper, no equilibration) returns for the scaled,
+balanced realization replaces step 3 as the start of the level tests. Only its
+frequency is used (the value there is evaluated as in step 3), so the
+certificate is that of steps 4-6 either way. Step 3 runs as usual when AB13DD
+fails, when its peak is within ``D_NEAR`` of sigma_max(D), or when the tests do
+not certify from it (AB13DD's peak can be wrong: on a mode with damping ratio
+1e-8 its value is 2e-4 low). Off by default: measured, it is not faster than
+step 3 on the paper's loops (AB13DD alone costs about as much as step 3).
+
 The returned value is sigma_max(G(j w_peak)) at a frequency actually
 evaluated, i.e. an attained lower bound, and when certified the true norm lies
 in [value, (1 + rtol) value].
@@ -90,7 +100,7 @@ from scipy.linalg import lapack
 from .exceptions import CertificateError, ParameterError
 from .lft import balance_states, is_stable
 
-try:  # the compiled SLICOT wrapper, for AB13DD's candidate peak (step 0)
+try:  # the compiled SLICOT wrapper, for AB13DD's peak (optional start)
     from slycot import _wrapper as _slicot
 except ImportError:  # pragma: no cover - slycot is a dependency
     _slicot = None
@@ -179,11 +189,11 @@ class NormCertificate:
     message : str
         Human-readable account of how the result was obtained.
     path : str
-        How the level tests were started: ``"ab13dd"`` (SLICOT AB13DD's peak
-        frequency certified by one level test), ``"ab13dd+tests"`` (more level
-        tests from AB13DD's peak were needed), ``"search"`` (the initial search of
-        step 3: the candidate was not used, unavailable or not certified), ``"none"``
-        (no level test: empty, static or unstable system).
+        How the level tests were started: ``"ab13dd"`` (``ab13dd_start``: AB13DD's
+        peak frequency certified by one level test), ``"ab13dd+tests"`` (more level
+        tests from it were needed), ``"search"`` (step 3: AB13DD's start not asked
+        for, unavailable or not certified), ``"none"`` (no level test: empty,
+        static or unstable system).
     """
 
     value: float
@@ -818,7 +828,7 @@ def _level_tests(f, As, Bs, Cs, D, lower, w_peak, rtol, max_iter):
 
 
 def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
-                          candidate: bool = True) -> NormCertificate:
+                          ab13dd_start: bool = False) -> NormCertificate:
     """H-infinity norm of a continuous-time system with certified bounds.
 
     Computes ||G||_inf = sup_w sigma_max(G(j w)) for G(s) = C (sI - A)^-1 B + D
@@ -836,12 +846,12 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
         ``[value, (1 + rtol) * value]``.
     max_iter : int
         Maximum number of Hamiltonian level tests (>= 1) of each path.
-    candidate : bool
+    ab13dd_start : bool
         Start the level tests from the peak frequency that SLICOT AB13DD
-        (slycot) returns for the scaled realization (module docstring, step 0).
-        The candidate only decides where the tests start: if they do not
-        certify from it, the full search (step 3) runs. ``False``: the full
-        search only.
+        (slycot) returns for the scaled realization instead of step 3 (module
+        docstring, "Optional start"). It only decides where the tests start;
+        if they do not certify from it, step 3 runs as usual. Off by default:
+        it is not faster on the paper's loops (``benchmarks/bench_norm.py``).
 
     Returns
     -------
@@ -876,8 +886,8 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
         raise ParameterError(f"rtol = {rtol!r}; allowed range: [1e-12, 0.1]")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ParameterError(f"max_iter = {max_iter!r}; allowed range: integer >= 1")
-    if not isinstance(candidate, (bool, np.bool_)):
-        raise ParameterError(f"candidate = {candidate!r}; allowed values: True, False")
+    if not isinstance(ab13dd_start, (bool, np.bool_)):
+        raise ParameterError(f"ab13dd_start = {ab13dd_start!r}; allowed values: True, False")
     A, B, C, D = _as_statespace(sys)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     sd = _smax(D) if D.size else 0.0
@@ -914,9 +924,9 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
 
     f = _evaluator(As, Bs, Cs, D, sd, ps, V, ex)
     found, path, it0 = None, "search", 0
-    if candidate:
-        # fast path (step 0): AB13DD's peak as the start of the level tests. Only its
-        # frequency is used; the value is ours, and the certificate is the level test.
+    if ab13dd_start:
+        # optional start: AB13DD's peak frequency instead of step 3. Only its frequency
+        # is used; the value is ours, and the certificate is the level tests'.
         wc = _ab13dd_peak(As, Bs, Cs, D, max(1e-10, AB13DD_TOL * rtol_f))
         if wc is not None:
             vc = float(f(np.array([wc]))[0])
@@ -944,8 +954,9 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
     lower = value  # refined sigma_max(G(j w_peak)): an attained value
     certified = _passes(found, rtol_f)
     if certified:
+        start = {"ab13dd": " from AB13DD's peak", "ab13dd+tests": " from AB13DD's peak"}
         msg = (f"certified: {value:.10g} <= ||G||_inf <= {upper:.10g} after {it} level "
-               f"test(s); estimated evaluation error {err:.1e}")
+               f"test(s){start.get(path, '')}; estimated evaluation error {err:.1e}")
     elif tested:
         msg = (f"NOT certified: the level test passed at {upper:.10g}, but the frequency "
                f"response cannot be evaluated reliably (estimated relative error {err:.1e} "

@@ -579,3 +579,105 @@ def test_interior_peak_just_above_the_feedthrough_is_not_missed():
             assert cert.value >= grid_max * (1 - 1e-6)
             assert float(_sigma(sys, [cert.omega_peak])[0]) == pytest.approx(cert.value,
                                                                               rel=1e-9)
+
+
+# --------------------------------------------------------------------------- AB13DD's start
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ab13dd_start_agrees_with_the_search(seed):
+    """Both starts certify, and the two certified brackets overlap (they bound one norm)."""
+    rng = np.random.default_rng(4200 + seed)
+    n, m, p = (3, 8, 13, 6, 10, 16)[seed], 1 + seed % 3, 1 + (seed + 1) % 3
+    sys = random_stable(rng, n, m, p, with_d=seed % 2 == 0)
+    a = hinf_norm_certificate(sys, ab13dd_start=True)
+    b = hinf_norm_certificate(sys)
+    assert a.certified and b.certified, (a.message, b.message)
+    assert b.path == "search"
+    assert a.path in ("ab13dd", "ab13dd+tests", "search")
+    assert a.value <= b.upper and b.value <= a.upper
+    assert a.value == pytest.approx(b.value, rel=RTOL)
+    check_certificate(sys, a)
+    # the value is attained where it is reported
+    assert float(_sigma(sys, [a.omega_peak])[0]) == pytest.approx(a.value, rel=1e-9)
+
+
+def test_ab13dd_start_is_used_on_a_regular_system():
+    sys = random_stable(np.random.default_rng(4300), 8, 2, 3)
+    cert = hinf_norm_certificate(sys, ab13dd_start=True)
+    assert cert.certified and cert.path == "ab13dd" and cert.iterations == 1
+
+
+def _fake_ab13dd(factor):
+    """The real slycot AB13DD with its peak frequency multiplied by ``factor``."""
+    real = hc.norms._slicot
+
+    class Fake:
+        @staticmethod
+        def ab13dd(*args):
+            fpeak, gpeak, info = real.ab13dd(*args)
+            return np.array([fpeak[0] * factor, fpeak[1]]), gpeak, info
+
+    return Fake
+
+
+def test_a_wrong_ab13dd_peak_still_gives_the_certified_norm(monkeypatch):
+    """AB13DD's peak moved to where sigma_max is ~1 % low: the level tests find it out."""
+    sys = ct.tf([1.0], [1.0, 0.2, 1.0])          # peak 1 / (2 zeta sqrt(1 - zeta^2)) at w_r
+    zeta = 0.1
+    exact = 1.0 / (2 * zeta * math.sqrt(1 - zeta * zeta))
+    w_r = math.sqrt(1 - 2 * zeta * zeta)
+    factor = 1.011                               # sigma_max there: 1 % below the peak
+    low = float(_sigma(ct.ss(sys), [w_r * factor])[0])
+    assert 0.985 * exact < low < 0.995 * exact
+    monkeypatch.setattr(hc.norms, "_slicot", _fake_ab13dd(factor))
+    cert = hinf_norm_certificate(sys, ab13dd_start=True)
+    assert cert.certified, cert.message
+    assert cert.path in ("ab13dd+tests", "search")
+    assert cert.iterations >= 2                  # the first test found the crossing
+    assert cert.value == pytest.approx(exact, rel=RTOL)
+    assert cert.value <= exact * (1 + 1e-12) <= cert.upper * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("broken", ["raises", "info", "infinite"])
+def test_a_failing_ab13dd_falls_back_to_the_search(monkeypatch, broken):
+    class Fake:
+        @staticmethod
+        def ab13dd(*args):
+            if broken == "raises":
+                raise ValueError("AB13DD failed")
+            return np.array([1.0, 0.0 if broken == "infinite" else 1.0]), np.ones(2), \
+                (2 if broken == "info" else 0)
+
+    sys = random_stable(np.random.default_rng(4400), 6, 2, 2)
+    ref = hinf_norm_certificate(sys)
+    monkeypatch.setattr(hc.norms, "_slicot", Fake)
+    cert = hinf_norm_certificate(sys, ab13dd_start=True)
+    assert cert.certified and cert.path == "search"
+    assert cert.value == pytest.approx(ref.value, rel=1e-12)
+
+
+def test_zeta_1e8_with_ab13dd_start():
+    """Where AB13DD's own value is 2e-4 low (seed 1, see the test above), its start keeps
+    the certified, exact value."""
+    sys = modal_system(np.random.default_rng(1), [1.0, 3.7, 12.0, 60.0],
+                       [1e-4, 1e-8, 1e-5, 2e-2], m=2, p=3, d_scale=0.5, mix=1.0)
+    ref = hinf_norm_certificate(sys)
+    cert = hinf_norm_certificate(sys, ab13dd_start=True)
+    assert cert.certified, cert.message
+    assert cert.value <= ref.upper and ref.value <= cert.upper
+    assert abs(cert.omega_peak - 3.7) <= 1e-3 * 1e-8 * 3.7
+    assert exact_sigma(sys, cert.omega_peak) == pytest.approx(cert.value, rel=1e-7)
+
+
+@pytest.mark.parametrize("bad", [1, None, "yes"])
+def test_bad_ab13dd_start(bad):
+    with pytest.raises(hc.ParameterError, match="ab13dd_start"):
+        hinf_norm_certificate(ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), ab13dd_start=bad)
+
+
+def test_paths_of_trivial_systems():
+    assert hinf_norm_certificate(ct.ss([], [], [], [[2.0]]), ab13dd_start=True).path == "none"
+    unstable = ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]])
+    assert hinf_norm_certificate(unstable, ab13dd_start=True).path == "none"
+    assert hinf_norm_certificate(unstable, ab13dd_start=True).value == math.inf
