@@ -923,7 +923,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
     ps = poles / w0
 
     f = _evaluator(As, Bs, Cs, D, sd, ps, V, ex)
-    found, path, it0 = None, "search", 0
+    found, path, it0, count = None, "search", 0, 0
     if ab13dd_start:
         # optional start: AB13DD's peak frequency instead of step 3. Only its frequency
         # is used; the value is ours, and the certificate is the level tests'.
@@ -933,14 +933,17 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
             if vc > sd * (1.0 + D_NEAR):  # else step 3's grid near sigma_max(D) is needed
                 found = _level_tests(f, As, Bs, Cs, D, vc, wc, rtol_f, max_iter)
                 it0 = found[4]
-                if _passes(found, rtol_f) and not (f.modal and found[7] > MODAL_ERROR_MAX):
+                modal_ok = not f.modal or found[7] <= MODAL_ERROR_MAX
+                if _passes(found, rtol_f) and modal_ok:
                     path = "ab13dd" if it0 == 1 else "ab13dd+tests"
                     it0 = 0
-                else:
-                    found = None  # not certified from the candidate: the full search
+                else:  # not certified from AB13DD's peak: step 3
+                    found = None
+                    if not modal_ok:  # ... with dense solves (below, the search's rule)
+                        count, f = f.count, _Dense(As, Bs, Cs, D, sd)
     if found is None:
         found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
-    count = f.count
+    count += f.count
     if f.modal and found is not None and not found[7] <= MODAL_ERROR_MAX:
         # the modal evaluations were less accurate than they must be: dense solves
         f = _Dense(As, Bs, Cs, D, sd)
