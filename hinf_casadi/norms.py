@@ -137,7 +137,6 @@ PROGRESS_MARGIN = 1e-6
 #: least 1e-10): the candidate must be within rtol / 2 of the peak for one level test
 #: to certify it; the certificate's accuracy comes from the level tests, not from this
 AB13DD_TOL = 0.1
-_FPEAK0 = np.array([0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -666,8 +665,10 @@ def _ab13dd_peak(As, Bs, Cs, D, tol):
         return None
     n, m, p = As.shape[0], Bs.shape[1], Cs.shape[0]
     try:
+        # FPEAK on entry: the initial estimate w = 0 (a fresh list: the wrapper writes
+        # the result into the array it is given)
         fpeak, _, info = _slicot.ab13dd("C", "I", "N", "D" if D.any() else "Z", n, m, p,
-                                        _FPEAK0, As, np.eye(n), Bs, Cs, D, tol)
+                                        [0.0, 1.0], As, np.eye(n), Bs, Cs, D, tol)
     except Exception:  # noqa: BLE001 - any failure of the candidate means: no candidate
         return None
     if info != 0 or not fpeak[1] > 0:

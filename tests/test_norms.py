@@ -681,3 +681,23 @@ def test_paths_of_trivial_systems():
     unstable = ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]])
     assert hinf_norm_certificate(unstable, ab13dd_start=True).path == "none"
     assert hinf_norm_certificate(unstable, ab13dd_start=True).value == math.inf
+
+
+def test_ab13dd_start_keeps_no_state_between_calls(monkeypatch):
+    """AB13DD gets the same initial estimate (w = 0) on every call: its wrapper writes the
+    peak into the FPEAK array it is given, which must not carry over to the next system."""
+    real, seen = hc.norms._slicot, []
+
+    class Spy:
+        @staticmethod
+        def ab13dd(*args):
+            seen.append(np.array(args[7], dtype=float))
+            return real.ab13dd(*args)
+
+    monkeypatch.setattr(hc.norms, "_slicot", Spy)
+    sys = random_stable(np.random.default_rng(4500), 7, 2, 2)
+    first = hinf_norm_certificate(sys, ab13dd_start=True)
+    hinf_norm_certificate(ct.tf([1.0], [1.0, 0.02, 1.0]), ab13dd_start=True)
+    again = hinf_norm_certificate(sys, ab13dd_start=True)
+    assert len(seen) == 3 and all(np.array_equal(f, [0.0, 1.0]) for f in seen)
+    assert (again.value, again.omega_peak) == (first.value, first.omega_peak)
