@@ -63,6 +63,16 @@ systems:
    certified instead of returning a wrong number. Where ``longdouble`` is
    plain double, the check is weaker.
 
+**Optional start** (``ab13dd_start=True``): the peak frequency that SLICOT
+AB13DD (slycot's compiled wrapper, no equilibration) returns for the scaled,
+balanced realization replaces step 3 as the start of the level tests. Only its
+frequency is used (the value there is evaluated as in step 3), so the
+certificate is that of steps 4-6 either way. Step 3 runs as usual when AB13DD
+fails, when its peak is within ``D_NEAR`` of sigma_max(D), or when the tests do
+not certify from it (AB13DD's peak can be wrong: on a mode with damping ratio
+1e-8 its value is 2e-4 low). Off by default: measured, it is not faster than
+step 3 on the paper's loops (AB13DD alone costs about as much as step 3).
+
 The returned value is sigma_max(G(j w_peak)) at a frequency actually
 evaluated, i.e. an attained lower bound, and when certified the true norm lies
 in [value, (1 + rtol) value].
@@ -89,6 +99,11 @@ from scipy.linalg import lapack
 
 from .exceptions import CertificateError, ParameterError
 from .lft import balance_states, is_stable
+
+try:  # the compiled SLICOT wrapper, for AB13DD's peak (optional start)
+    from slycot import _wrapper as _slicot
+except ImportError:  # pragma: no cover - slycot is a dependency
+    _slicot = None
 
 __all__ = ["NormCertificate", "LoopCertificate", "hinf_norm", "hinf_norm_certificate",
            "certify"]
@@ -118,6 +133,10 @@ POLISH_STARTS = 3
 #: a level test whose largest double-precision value exceeds the level by more than this
 #: (relative) made progress without refinement: polish it and test again
 PROGRESS_MARGIN = 1e-6
+#: relative tolerance passed to AB13DD for its candidate peak, as a fraction of rtol (at
+#: least 1e-10): the candidate must be within rtol / 2 of the peak for one level test
+#: to certify it; the certificate's accuracy comes from the level tests, not from this
+AB13DD_TOL = 0.1
 
 
 @dataclass(frozen=True)
@@ -168,6 +187,12 @@ class NormCertificate:
         requires it to be at most ``PLAIN_ERROR_MAX`` = 1e-3.
     message : str
         Human-readable account of how the result was obtained.
+    path : str
+        How the level tests were started: ``"ab13dd"`` (``ab13dd_start``: AB13DD's
+        peak frequency certified by one level test), ``"ab13dd+tests"`` (more level
+        tests from it were needed), ``"search"`` (step 3: AB13DD's start not asked
+        for, unavailable or not certified), ``"none"`` (no level test: empty,
+        static or unstable system).
     """
 
     value: float
@@ -185,6 +210,7 @@ class NormCertificate:
     evaluation_error: float
     plain_error: float
     message: str
+    path: str = "none"
 
 
 # --------------------------------------------------------------------------- helpers
@@ -264,9 +290,9 @@ def _eig_with_vectors(A):
     if info != 0:
         return np.linalg.eigvals(A), None
     V = vr.astype(complex)
-    # a complex pair is stored as (real part, imaginary part) of the first vector
-    j = np.flatnonzero(wi > 0)
-    if j.size:
+    # a complex pair is stored as (real part, imaginary part) of the first vector (a loop
+    # over the pairs: cheaper than fancy indexing for the small n of interest)
+    for j in np.flatnonzero(wi > 0).tolist():
         V[:, j] += 1j * vr[:, j + 1]
         V[:, j + 1] = V[:, j].conj()
     return wr + 1j * wi, V
@@ -502,8 +528,8 @@ def _evaluator(As, Bs, Cs, D, sd, ps, V, ex):
     return _Dense(As, Bs, Cs, D, sd)
 
 
-def _hamiltonian_eigs(A, B, C, D, g):
-    """Eigenvalues of the level-g Hamiltonian (module docstring, step 4).
+def _hamiltonian_matrix(A, B, C, D, g):
+    """The level-g Hamiltonian (module docstring, step 4), Fortran-ordered.
 
     (C~' S^-1 C~ is formed as C~'C~ + (D~'C~)' R^-1 (D~'C~), one solve with R.)
     """
@@ -514,7 +540,7 @@ def _hamiltonian_eigs(A, B, C, D, g):
     b1, c1 = B.ravel(), Cg.ravel()
     nb, nc = float(b1 @ b1), float(c1 @ c1)
     beta2 = math.sqrt(nc / nb) if nb > 0 and nc > 0 else 1.0
-    H = np.empty((2 * n, 2 * n))
+    H = np.empty((2 * n, 2 * n), order="F")  # LAPACK's layout: dgeev needs no copy
     if D.any():
         Dg = D * ig
         DC = Dg.T @ Cg
@@ -522,18 +548,25 @@ def _hamiltonian_eigs(A, B, C, D, g):
         _, _, X, info = lapack.dgesv(R, np.hstack([DC, B.T]))
         if info != 0:
             X = np.linalg.solve(R, np.hstack([DC, B.T]))
-        Ah = A + B @ X[:, :n]
+        X1 = X[:, :n]
+        Ah = A + B @ X1
         H[:n, n:] = B @ X[:, n:] * beta2
-        H[n:, :n] = (Cg.T @ Cg + DC.T @ X[:, :n]) * (-1.0 / beta2)
+        H[n:, :n] = (Cg.T @ Cg + DC.T @ X1) * (-1.0 / beta2)
     else:
         Ah = A
         H[:n, n:] = B @ B.T * beta2
         H[n:, :n] = Cg.T @ Cg * (-1.0 / beta2)
     H[:n, :n] = Ah
     H[n:, n:] = -Ah.T
-    wr, wi, _, _, info = lapack.dgeev(H, compute_vl=0, compute_vr=0)
+    return H
+
+
+def _hamiltonian_eigs(A, B, C, D, g):
+    """Eigenvalues of the level-g Hamiltonian (:func:`_hamiltonian_matrix`), LAPACK dgeev."""
+    wr, wi, _, _, info = lapack.dgeev(_hamiltonian_matrix(A, B, C, D, g), compute_vl=0,
+                                      compute_vr=0, overwrite_a=1)
     if info != 0:
-        return np.linalg.eigvals(H)
+        return np.linalg.eigvals(_hamiltonian_matrix(A, B, C, D, g))
     return wr + 1j * wi
 
 
@@ -614,6 +647,36 @@ def _polish(f, starts, gtol, max_iter=40):
     return best_w, best_s
 
 
+def _passes(found, rtol):
+    """Whether the result tuple of :func:`_level_tests` certifies the value within ``rtol``."""
+    value, _, upper, tested, _, _, err, e_plain = found
+    return bool(tested and err <= 0.25 * rtol and e_plain <= PLAIN_ERROR_MAX
+                and upper <= (1.0 + rtol) * value)
+
+
+def _ab13dd_peak(As, Bs, Cs, D, tol):
+    """SLICOT AB13DD's peak frequency of the scaled realization: a candidate, or None.
+
+    Called through slycot's compiled wrapper (no equilibration: the realization is
+    already scaled and balanced). ``None`` when slycot is unavailable, AB13DD
+    reports an error, or the peak is not at a finite frequency >= 0.
+    """
+    if _slicot is None:
+        return None
+    n, m, p = As.shape[0], Bs.shape[1], Cs.shape[0]
+    try:
+        # FPEAK on entry: the initial estimate w = 0 (a fresh list: the wrapper writes
+        # the result into the array it is given)
+        fpeak, _, info = _slicot.ab13dd("C", "I", "N", "D" if D.any() else "Z", n, m, p,
+                                        [0.0, 1.0], As, np.eye(n), Bs, Cs, D, tol)
+    except Exception:  # noqa: BLE001 - any failure of the candidate means: no candidate
+        return None
+    if info != 0 or not fpeak[1] > 0:
+        return None
+    w = float(fpeak[0]) / float(fpeak[1])
+    return w if 0.0 <= w < math.inf else None
+
+
 def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
     """Steps 3-6 on the scaled realization with evaluator ``f``.
 
@@ -670,6 +733,18 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
         if sp > lower:
             lower, w_peak = sp, wp
 
+    return _level_tests(f, As, Bs, Cs, D, lower, w_peak, rtol, max_iter)
+
+
+def _level_tests(f, As, Bs, Cs, D, lower, w_peak, rtol, max_iter):
+    """Steps 4-6 from the attained lower bound ``lower`` = sigma_max(G(j w_peak)) (scaled).
+
+    The certificate rests on these tests alone: where the start comes from (step 3, or
+    an outside candidate such as AB13DD's peak) changes the work, not the result's
+    validity. Returns ``(value, w_peak, upper, tested, iterations, axis, err, e_plain)``.
+    """
+    sd = f.sd
+    gtol = 1e-5 * rtol
     # ---- steps 4-6: level tests, decided on refined evaluations. The current peak is
     # refined together with the test's decisive points (one batch per test).
     half = 0.5 * rtol
@@ -681,33 +756,55 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
         it += 1
         level = max(lower * (1.0 + half), sd * (1.0 + D_LEVEL_MARGIN))
         lams = _hamiltonian_eigs(As, Bs, Cs, D, level)
-        # candidates (sorted, repeats kept: a repeat costs one evaluation) and midpoints:
-        # geometric, arithmetic next to w = 0
-        cand = np.sort(np.abs(lams.imag))
-        head = [w_peak] if math.isfinite(w_peak) else []
-        i0 = int(np.searchsorted(cand, 0.0, side="right"))
-        if i0 < cand.size:
-            head.append(0.5 * float(cand[i0]))
-        pts = np.concatenate([head, cand, np.sqrt(cand[:-1] * cand[1:])])
+        # candidates (sorted; exact repeats, e.g. of a conjugate pair, dropped: they are the
+        # same point) and midpoints: geometric, arithmetic next to w = 0
+        # (a real matrix: |Im| of the eigenvalues is the set of Im >= 0)
+        cand = np.unique(lams.imag[lams.imag >= 0.0])
+        nc = cand.size
+        # points: [w_peak (if finite)], the arithmetic midpoint next to 0, the candidates
+        # and their geometric midpoints
+        h = 1 if math.isfinite(w_peak) else 0
+        z = 1 if nc and cand[0] == 0.0 else 0  # (unique and sorted: a zero comes first)
+        mid0 = z < nc
+        pts = np.empty(h + mid0 + 2 * nc - 1 if nc else h)
+        if h:
+            pts[0] = w_peak
+        if mid0:
+            pts[h] = 0.5 * cand[z]
+        k0 = h + mid0
+        pts[k0:k0 + nc] = cand
+        if nc > 1:
+            np.sqrt(cand[:-1] * cand[1:], out=pts[k0 + nc:])
         vals = f(pts)
         j = int(vals.argmax())
         if vals[j] <= level * (1.0 + max(PROGRESS_MARGIN, 10.0 * e_plain)):
             # refine the peak and the three largest, then every point that the observed
             # double-precision error could lift to the level
-            acc = np.full(pts.size, -math.inf)
-            done = np.zeros(pts.size, dtype=bool)
             todo = vals.argsort()[-3:]
-            if math.isfinite(w_peak) and 0 not in todo:
+            if h and 0 not in todo.tolist():
                 todo = np.append(todo, 0)
-            while todo.size:
-                s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+            s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+            err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
+            more = vals * (1.0 + 10.0 * e_plain) >= level
+            more[todo] = False
+            if more.any():
+                acc = np.full(pts.size, -math.inf)
+                done = np.zeros(pts.size, dtype=bool)
                 acc[todo], done[todo] = s_, True
-                err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
-                todo = np.flatnonzero((vals * (1.0 + 10.0 * e_plain) >= level) & ~done)
-            j = int(acc.argmax())
-            if acc[j] > value:
-                value, w_value = float(acc[j]), float(pts[j])
-            if acc[j] < level:
+                todo = np.flatnonzero(more)
+                while todo.size:
+                    s_, e_, ep_ = f.accurate(pts[todo], vals[todo], acc_tol)
+                    acc[todo], done[todo] = s_, True
+                    err, e_plain = max(err, float(e_.max())), max(e_plain, float(ep_.max()))
+                    todo = np.flatnonzero((vals * (1.0 + 10.0 * e_plain) >= level) & ~done)
+                j = int(acc.argmax())
+                a_j = float(acc[j])
+            else:
+                q = int(s_.argmax())
+                j, a_j = int(todo[q]), float(s_[q])
+            if a_j > value:
+                value, w_value = a_j, float(pts[j])
+            if a_j < level:
                 if level <= (1.0 + rtol) * value:
                     upper, tested = level, True
                     break
@@ -731,7 +828,8 @@ def _search(f, As, Bs, Cs, D, ps, rtol, max_iter):
 # --------------------------------------------------------------------------- public API
 
 
-def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> NormCertificate:
+def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50,
+                          ab13dd_start: bool = False) -> NormCertificate:
     """H-infinity norm of a continuous-time system with certified bounds.
 
     Computes ||G||_inf = sup_w sigma_max(G(j w)) for G(s) = C (sI - A)^-1 B + D
@@ -748,7 +846,13 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         Relative accuracy, in [1e-12, 0.1]: on success the true norm is in
         ``[value, (1 + rtol) * value]``.
     max_iter : int
-        Maximum number of Hamiltonian level tests (>= 1).
+        Maximum number of Hamiltonian level tests (>= 1) of each path.
+    ab13dd_start : bool
+        Start the level tests from the peak frequency that SLICOT AB13DD
+        (slycot) returns for the scaled realization instead of step 3 (module
+        docstring, "Optional start"). It only decides where the tests start;
+        if they do not certify from it, step 3 runs as usual. Off by default:
+        it is not faster on the paper's loops (``benchmarks/bench_norm.py``).
 
     Returns
     -------
@@ -783,15 +887,17 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         raise ParameterError(f"rtol = {rtol!r}; allowed range: [1e-12, 0.1]")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ParameterError(f"max_iter = {max_iter!r}; allowed range: integer >= 1")
+    if not isinstance(ab13dd_start, (bool, np.bool_)):
+        raise ParameterError(f"ab13dd_start = {ab13dd_start!r}; allowed values: True, False")
     A, B, C, D = _as_statespace(sys)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     sd = _smax(D) if D.size else 0.0
 
     def result(value, omega, lower, upper, certified, stable, abscissa, it, ev, w0, axis, err,
-               err_plain, msg):
+               err_plain, msg, path="none"):
         return NormCertificate(float(value), float(omega), float(lower), float(upper), rtol_f,
                                bool(certified), bool(stable), float(abscissa), int(it), int(ev),
-                               float(w0), float(axis), float(err), float(err_plain), msg)
+                               float(w0), float(axis), float(err), float(err_plain), msg, path)
 
     if m == 0 or p == 0:
         return result(0.0, 0.0, 0.0, 0.0, True, True, -math.inf, 0, 0, 1.0, math.nan, 0.0, 0.0,
@@ -818,23 +924,43 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
     ps = poles / w0
 
     f = _evaluator(As, Bs, Cs, D, sd, ps, V, ex)
-    found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
-    count = f.count
+    found, path, it0, count = None, "search", 0, 0
+    if ab13dd_start:
+        # optional start: AB13DD's peak frequency instead of step 3. Only its frequency
+        # is used; the value is ours, and the certificate is the level tests'.
+        wc = _ab13dd_peak(As, Bs, Cs, D, max(1e-10, AB13DD_TOL * rtol_f))
+        if wc is not None:
+            vc = float(f(np.array([wc]))[0])
+            if vc > sd * (1.0 + D_NEAR):  # else step 3's grid near sigma_max(D) is needed
+                found = _level_tests(f, As, Bs, Cs, D, vc, wc, rtol_f, max_iter)
+                it0 = found[4]
+                modal_ok = not f.modal or found[7] <= MODAL_ERROR_MAX
+                if _passes(found, rtol_f) and modal_ok:
+                    path = "ab13dd" if it0 == 1 else "ab13dd+tests"
+                    it0 = 0
+                else:  # not certified from AB13DD's peak: step 3
+                    found = None
+                    if not modal_ok:  # ... with dense solves (below, the search's rule)
+                        count, f = f.count, _Dense(As, Bs, Cs, D, sd)
+    if found is None:
+        found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
+    count += f.count
     if f.modal and found is not None and not found[7] <= MODAL_ERROR_MAX:
         # the modal evaluations were less accurate than they must be: dense solves
         f = _Dense(As, Bs, Cs, D, sd)
         found = _search(f, As, Bs, Cs, D, ps, rtol_f, max_iter)
         count += f.count
     if found is None:
-        return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, 0, count, w0, math.nan,
-                      0.0, 0.0, "G(s) = 0 identically (vanishes at n + 2 frequencies)")
+        return result(0.0, 0.0, 0.0, 0.0, True, True, abscissa, it0, count, w0, math.nan,
+                      0.0, 0.0, "G(s) = 0 identically (vanishes at n + 2 frequencies)", path)
     value, w_peak, upper, tested, it, axis, err, e_plain = found
+    it += it0
     lower = value  # refined sigma_max(G(j w_peak)): an attained value
-    certified = (tested and err <= 0.25 * rtol_f and e_plain <= PLAIN_ERROR_MAX
-                 and upper <= (1.0 + rtol_f) * value)
+    certified = _passes(found, rtol_f)
     if certified:
+        start = {"ab13dd": " from AB13DD's peak", "ab13dd+tests": " from AB13DD's peak"}
         msg = (f"certified: {value:.10g} <= ||G||_inf <= {upper:.10g} after {it} level "
-               f"test(s); estimated evaluation error {err:.1e}")
+               f"test(s){start.get(path, '')}; estimated evaluation error {err:.1e}")
     elif tested:
         msg = (f"NOT certified: the level test passed at {upper:.10g}, but the frequency "
                f"response cannot be evaluated reliably (estimated relative error {err:.1e} "
@@ -845,7 +971,7 @@ def hinf_norm_certificate(sys, rtol: float = 1e-6, *, max_iter: int = 50) -> Nor
         msg = (f"NOT certified within rtol = {rtol_f:g} after {it} level tests; "
                f"{value:.10g} is an attained lower bound")
     return result(value, w_peak * w0, lower, upper, certified, True, abscissa, it, count, w0,
-                  axis, err, e_plain, msg)
+                  axis, err, e_plain, msg, path)
 
 
 def hinf_norm(sys, rtol: float = 1e-6) -> tuple[float, float]:
