@@ -1,7 +1,7 @@
 """Design for the implementation (issue 20, part 4): damping and deficit as implemented.
 
-    python benchmarks/dsp_design.py [--orders 2,4,6] [--cases 10k,20k] [--out ./bench_out]
-                                    [--update-results]
+    python benchmarks/dsp_design.py [--orders 2,4,6] [--cases 10k,20k] [--starts engine,limit]
+                                    [--out ./bench_out] [--update-results]
 
 For each chain (10 kHz / delay 1 / Butterworth(4) at 2.5 kHz, and 20 kHz / 1 / 5 kHz,
 the filter after the DAC as in the paper) and each order, ``hc.synthesize`` maximizes
@@ -15,14 +15,25 @@ prototype by python-control (``sample_system``), K_eff = K_d(e^{j w T}) x ZOH x 
 filter is evaluated on a dense grid to 100 kHz (log to fs/2, then fs/1000 apart), and
 the worst case over the +-50 % box is a brute-force minimum over the box's edges
 (201 points each; Re Z_a is harmonic in (k, c), so the edges hold the minimum).
+Every controller is also checked to be stable (its continuous prototype, hence K_d).
 
 Goals (the issue): at 10 kHz, order <= 6: >= 60 N s/m in band, deficit <= 0.5 below
-1 kHz and <= 50 above, design time <= 10 s; at 20 kHz: >= 150 N s/m. The LP limits of
-the issue for reference: ~71 (10 kHz) and ~178 N s/m (20 kHz).
+1 kHz and <= 50 above, design time <= 10 s; at 20 kHz: >= 150 N s/m. "% of limit" is
+against the damping limit computed in the same run (``limit`` start; otherwise the
+committed 66.1 and 175.4 N s/m).
 
-Orders are chained: order k also starts from the order k - 2 design (``init=``; the
-engine never returns worse than its init), as a user would; ``--no-chain`` runs each
-order from the chain templates alone. The time is that of the one call.
+Two starts (``--starts engine,limit``):
+
+* ``engine``: the engine's own starts (chain templates). Orders are chained: order k
+  also starts from the order k - 2 design (``init=``; the engine never returns worse
+  than its init), as a user would; ``--no-chain`` runs each order from the templates
+  alone. The time is that of the one call.
+* ``limit``: ``lim = hc.damping_limit(act, unc, BAND, dsp=chain,
+  structure_damping_ns_per_m=50, above_hz=1000, basis=LimitBasis(n_sections=80,
+  n_taps=25))`` once per chain (its time is reported on its own), then per order
+  ``K0 = lim.reduced_controller(k)`` (the Tustin prototype of a refit order-k K_d) and
+  ``synthesize(..., init=K0)``. The time is reduced_controller + synthesize; the row
+  also reports the start's own rechecked value.
 
 Timing: one untimed warm-up design per order (it compiles the NLP of that structure
 into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,
@@ -44,8 +55,9 @@ import control as ct
 import numpy as np
 
 import hinf_casadi as hc
+from hinf_casadi.synthesis import LimitBasis
 
-CASES = {"10k": (10e3, 2500.0, 60.0, 71.0), "20k": (20e3, 5000.0, 150.0, 178.0)}
+CASES = {"10k": (10e3, 2500.0, 60.0, 66.1), "20k": (20e3, 5000.0, 150.0, 175.4)}
 BAND = (100.0, 1000.0)
 FLOOR, ABOVE = 50.0, 1000.0
 TOL = 0.5
@@ -106,7 +118,10 @@ def check(design, act, unc) -> dict:
     band = worst_over_box(k_eff_independent(design.controller, chain, fb), fb, act, unc)
     deficit = np.maximum(0.0, -worst)
     below, above = f < ABOVE, f >= ABOVE
+    lam = np.linalg.eigvals(np.asarray(design.controller.A)) if design.controller.nstates \
+        else np.zeros(0)
     return {"added_damping_ns_per_m": float(band.min()),
+            "stable": bool(np.all(lam.real < 0)),
             "band_min_at_hz": float(fb[int(np.argmin(band))]),
             "deficit_below_ns_per_m": float(deficit[below].max()),
             "deficit_above_ns_per_m": float(deficit[above].max()),
@@ -133,6 +148,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--orders", default="2,4,6")
     ap.add_argument("--cases", default="10k,20k")
+    ap.add_argument("--starts", default="engine,limit",
+                    help="engine: the engine's own starts; limit: init = "
+                    "damping_limit(...).reduced_controller(order)")
     ap.add_argument("--out", default="./bench_out")
     ap.add_argument("--update-results", action="store_true",
                     help="write into benchmarks/results instead of --out")
@@ -153,52 +171,88 @@ def main(argv=None) -> int:
     plant = hc.generalized_plant(act, vs, unc)
     chains = {c: hc.Sampled(CASES[c][0], 1, antialias=hc.Butterworth(4, cutoff_hz=CASES[c][1]),
                             filter_position="output") for c in cases}
+    starts = [x.strip() for x in args.starts.split(",")]
     if not args.no_warmup:
         for order in orders:       # compiles each structure's NLP (disk cache), untimed
             design_for(plant, chains[cases[0]], order)
     rows = []
+    limits = {}
     for c in cases:
         fs, fc, goal, lp = CASES[c]
-        prev = None
-        for order in orders:
-            init = None if args.no_chain or prev is None else prev.controller
-            d, wall, status = design_for(plant, chains[c], order, init=init)
-            prev = d if d is not None else prev
-            row = {"case": c, "fs_hz": fs, "cutoff_hz": fc, "order": order, "status": status,
-                   "time_s": wall, "goal_ns_per_m": goal, "lp_limit_ns_per_m": lp,
-                   "init": None if init is None else "the previous order's design"}
-            if d is not None:
-                row.update(check(d, act, unc))
-                row["reported"] = [r.summary() for r in d.requirements]
-                row["fraction_of_lp"] = row["added_damping_ns_per_m"] / lp
-                row["meets_damping"] = row["added_damping_ns_per_m"] >= goal
-                row["meets_deficit"] = (row["deficit_below_ns_per_m"] <= TOL + 1e-9
-                                        and row["deficit_above_ns_per_m"] <= FLOOR + 1e-9)
-                row["meets_time"] = wall <= TIME_GOAL_S
-                row["controller"] = {k: np.asarray(getattr(d.controller, k)).tolist()
-                                     for k in ("A", "B", "C", "D")}
-            rows.append(row)
-            print(f"{c} order {order}: {row.get('added_damping_ns_per_m', math.nan):.2f} N s/m "
-                  f"(goal {goal:g}, LP {lp:g}), deficit < 1 kHz "
-                  f"{row.get('deficit_below_ns_per_m', math.nan):.3f}, > 1 kHz "
-                  f"{row.get('deficit_above_ns_per_m', math.nan):.2f}, {wall:.1f} s, {status}",
-                  flush=True)
+        for start in starts:
+            lim, t_lim = None, math.nan
+            if start == "limit":
+                t0 = time.perf_counter()
+                lim = hc.damping_limit(act, unc, BAND, dsp=chains[c],
+                                       structure_damping_ns_per_m=FLOOR, above_hz=ABOVE,
+                                       basis=LimitBasis(n_sections=80, n_taps=25))
+                t_lim = time.perf_counter() - t0
+                lp = lim.ns_per_m
+                limits[c] = {"ns_per_m": lim.ns_per_m, "time_s": t_lim,
+                             "floor_slack_ns_per_m": lim.floor_slack_ns_per_m,
+                             "summary": lim.summary()}
+                print(f"{c}: {lim.summary()} [{t_lim:.1f} s]", flush=True)
+            prev = None
+            for order in orders:
+                row = {"case": c, "fs_hz": fs, "cutoff_hz": fc, "order": order, "start": start,
+                       "goal_ns_per_m": goal, "lp_limit_ns_per_m": lp}
+                t_start = 0.0
+                if start == "limit":
+                    t0 = time.perf_counter()
+                    red = lim.reduced_limit(order)
+                    init = hc.sampling.tustin_prototype(red.controller, chains[c])
+                    t_start = time.perf_counter() - t0
+                    row.update({"init": "lim.reduced_controller(order)",
+                                "start_ns_per_m": red.ns_per_m,
+                                "start_floor_slack_ns_per_m": red.floor_slack_ns_per_m,
+                                "start_time_s": t_start, "limit_time_s": t_lim})
+                else:
+                    init = None if args.no_chain or prev is None else prev.controller
+                    row["init"] = None if init is None else "the previous order's design"
+                d, wall, status = design_for(plant, chains[c], order, init=init)
+                prev = d if d is not None else prev
+                row.update({"status": status, "time_s": wall + t_start,
+                            "synthesize_time_s": wall})
+                if d is not None:
+                    row.update(check(d, act, unc))
+                    row["reported"] = [r.summary() for r in d.requirements]
+                    row["fraction_of_lp"] = row["added_damping_ns_per_m"] / lp
+                    row["meets_damping"] = row["added_damping_ns_per_m"] >= goal
+                    row["meets_deficit"] = (row["deficit_below_ns_per_m"] <= TOL + 1e-9
+                                            and row["deficit_above_ns_per_m"] <= FLOOR + 1e-9)
+                    row["meets_time"] = row["time_s"] <= TIME_GOAL_S
+                    row["controller"] = {k: np.asarray(getattr(d.controller, k)).tolist()
+                                         for k in ("A", "B", "C", "D")}
+                rows.append(row)
+                print(f"{c} {start} order {order}: "
+                      f"{row.get('added_damping_ns_per_m', math.nan):.2f} N s/m (goal {goal:g}, "
+                      f"limit {lp:.1f}), start {row.get('start_ns_per_m', math.nan):.2f}, "
+                      f"deficit < 1 kHz {row.get('deficit_below_ns_per_m', math.nan):.3f}, "
+                      f"> 1 kHz {row.get('deficit_above_ns_per_m', math.nan):.2f}, "
+                      f"{row['time_s']:.1f} s, {status}", flush=True)
     meta = {"python": sys.version.split()[0], "hinf_casadi": hc.__version__,
             "threads": os.environ.get("OPENBLAS_NUM_THREADS"), "band_hz": BAND,
             "floor_ns_per_m": FLOOR, "above_hz": ABOVE, "tol_ns_per_m": TOL,
             "box": "+-50 % of k0 and c0", "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ",
                                                                      time.gmtime())}
+    meta["limits"] = limits
     (out / "dsp_design.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
-    lines = ["| chain | order | in-band (N s/m) | goal | % of LP | deficit < 1 kHz | "
-             "deficit > 1 kHz | time (s) |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| chain | start | order | in-band (N s/m) | goal | % of limit | start's value | "
+             "deficit < 1 kHz | deficit > 1 kHz | stable | time (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "added_damping_ns_per_m" not in r:
-            lines.append(f"| {r['case']} | {r['order']} | failed | | | | | {r['time_s']:.1f} |")
+            lines.append(f"| {r['case']} | {r['start']} | {r['order']} | failed | | | | | | | "
+                         f"{r['time_s']:.1f} |")
             continue
-        lines.append(f"| {r['case']} | {r['order']} | {r['added_damping_ns_per_m']:.2f} | "
-                     f"{r['goal_ns_per_m']:g} | {100 * r['fraction_of_lp']:.0f} % | "
+        sv = f"{r['start_ns_per_m']:.2f}" if "start_ns_per_m" in r else ""
+        lines.append(f"| {r['case']} | {r['start']} | {r['order']} | "
+                     f"{r['added_damping_ns_per_m']:.2f} | {r['goal_ns_per_m']:g} | "
+                     f"{100 * r['fraction_of_lp']:.0f} % | {sv} | "
                      f"{r['deficit_below_ns_per_m']:.3f} | {r['deficit_above_ns_per_m']:.2f} | "
-                     f"{r['time_s']:.1f} |")
+                     f"{'yes' if r['stable'] else 'NO'} | {r['time_s']:.1f} |")
+    for c, lim in limits.items():
+        lines.append(f"\n{c}: {lim['summary']}; {lim['time_s']:.0f} s")
     (out / "dsp_design.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"wrote {out / 'dsp_design.json'}, {out / 'dsp_design.md'}")

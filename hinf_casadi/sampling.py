@@ -41,7 +41,8 @@ from . import _validate as v
 from .exceptions import ParameterError
 
 __all__ = ["Butterworth", "Sampled", "MAX_ORDER", "METHODS", "FAST_MODE_POLICIES",
-           "FILTER_POSITIONS", "zoh_response", "delay_response", "structure_damping_floor"]
+           "FILTER_POSITIONS", "zoh_response", "delay_response", "structure_damping_floor",
+           "tustin_prototype"]
 
 #: discretizations of the controller
 METHODS = ("tustin", "zoh", "foh")
@@ -503,3 +504,58 @@ class Sampled:
         m = self.method + (f" prewarped at {self.prewarp_hz:g} Hz" if self.prewarp_hz else "")
         parts.append(m)
         return ", ".join(parts)
+
+
+def tustin_prototype(Kd: ct.StateSpace, dsp: Sampled) -> ct.StateSpace:
+    """The continuous controller whose Tustin transform (with ``dsp``'s prewarping) is ``Kd``.
+
+    The exact inverse of the bilinear map that :func:`hinf_casadi.implement` applies
+    (scipy's ``cont2discrete(..., "bilinear")`` with the step h = T, or
+    h = 2 tan(w_p T/2) / w_p prewarped at w_p): A = (2/h) (A_d - I)(A_d + I)^-1,
+    B = (2/h) (A_d + I)^-1 B_d, C = 2 C_d (A_d + I)^-1, D = D_d - C B_d / 2. The
+    prototype's response at warp(f) equals K_d(e^{j w T}) (:meth:`Sampled.warp`), so a
+    discrete controller can be handed to a design made for the chain as its start.
+
+    Parameters
+    ----------
+    Kd : control.StateSpace
+        Discrete SISO controller with dt = 1/fs of ``dsp``, no pole at z = -1.
+    dsp : Sampled
+        The chain (Tustin).
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous, as many states as ``Kd``, inputs ``a``, outputs ``u``.
+
+    Raises
+    ------
+    ParameterError
+        ``Kd`` not discrete at 1/fs, ``dsp`` not Tustin, or a pole of ``Kd`` at z = -1
+        (the prototype's s -> infinity).
+    """
+    if not isinstance(dsp, Sampled) or dsp.method != "tustin":
+        raise ParameterError(f"dsp = {dsp!r}; allowed: a Sampled chain with method='tustin'")
+    if not isinstance(Kd, ct.StateSpace) or Kd.isctime() or \
+            not math.isclose(float(Kd.dt), dsp.dt, rel_tol=1e-9):
+        raise ParameterError(f"Kd.dt = {getattr(Kd, 'dt', None)!r}; allowed: a discrete "
+                             f"StateSpace with dt = 1/fs = {dsp.dt!r} s")
+    Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
+    n = Ad.shape[0] if Kd.nstates else 0
+    h = dsp.dt
+    if dsp.prewarp_hz is not None:
+        w0 = 2 * math.pi * dsp.prewarp_hz
+        h = 2 * math.tan(w0 * dsp.dt / 2) / w0
+    if n == 0:
+        return ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), Dd,
+                     inputs=["a"], outputs=["u"], name="prototype")
+    M = Ad + np.eye(n)
+    if np.linalg.cond(M) > 1e12:
+        raise ParameterError("Kd has a pole at (or next to) z = -1; allowed: poles away from "
+                             "z = -1 (the Tustin prototype would have a pole at infinity)")
+    Minv = np.linalg.inv(M)
+    A = (2.0 / h) * (Ad - np.eye(n)) @ Minv
+    B = (2.0 / h) * Minv @ Bd
+    C = 2.0 * Cd @ Minv
+    D = Dd - 0.5 * C @ Bd
+    return ct.ss(A, B, C, D, inputs=["a"], outputs=["u"], name="prototype")

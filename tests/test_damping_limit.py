@@ -109,7 +109,7 @@ def test_fraction_and_reduction(lim, act, unc):
     assert rec["kind"] == "DampingLimit" and rec["ns_per_m"] == pytest.approx(lim.ns_per_m)
 
 
-def test_sampled_limit_recheck_and_floor(lim_d, act, unc, chain):
+def test_sampled_limit_recheck_and_floor(lim, lim_d, act, unc, chain):
     K = lim_d.controller
     assert K.isdtime() and math.isclose(K.dt, 1 / chain.fs)
     assert np.all(np.abs(np.linalg.eigvals(K.A)) < 1.0)
@@ -131,8 +131,8 @@ def test_sampled_limit_recheck_and_floor(lim_d, act, unc, chain):
     assert np.all(wa + floor >= -1e-6)
     assert lim_d.floor_met and math.isnan(lim_d.passivity_margin)
     assert lim_d.floor_slack_ns_per_m >= -1e-6
-    with pytest.raises(hc.ParameterError, match="reduced_controller"):
-        lim_d.reduced_controller(2)
+    with pytest.raises(hc.ParameterError, match="reduced_limit"):
+        lim.reduced_limit(2)
 
 
 @pytest.mark.parametrize(("kwargs", "name"), [

@@ -82,6 +82,7 @@ that a controller outside the basis cannot do better.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -245,7 +246,16 @@ class _Basis:
     def __init__(self, spec: LimitBasis, dsp: Sampled | None, poles=None):
         self.spec, self.dsp = spec, dsp
         self.reals = []
-        if poles is None:
+        self.zsections = None
+        self.n_head = 1 if dsp is None else spec.n_taps
+        if poles is not None and dsp is not None:
+            # the given stable discrete poles (|z| < 1) and the feed-through only: pairs as
+            # sections (z - re, im) / ((z - re)^2 + im^2), real ones 1 / (z - r)
+            self.sections = []
+            self.zsections = [(float(p.real), float(p.imag)) for p in poles if p.imag > 0]
+            self.reals = [float(p.real) for p in poles if p.imag == 0]
+            self.n_head = 1
+        elif poles is None:
             hi = spec.f_max_hz if dsp is None else min(spec.f_max_hz, 0.45 * dsp.fs)
             lo = min(spec.f_min_hz, 0.5 * hi)
             self.fp = np.geomspace(lo, hi, spec.n_sections)
@@ -255,8 +265,8 @@ class _Basis:
             # the given stable continuous poles: pairs as sections, real ones first order
             self.sections = [(abs(p), -p.real / abs(p)) for p in poles if p.imag > 0]
             self.reals = [-p.real for p in poles if p.imag == 0]
-        self.n_head = 1 if dsp is None else spec.n_taps
-        self.size = self.n_head + 2 * len(self.sections) + len(self.reals)
+        n_pairs = len(self.sections) if self.zsections is None else len(self.zsections)
+        self.size = self.n_head + 2 * n_pairs + len(self.reals)
         self.dsp_mult = True
 
     def pole_frequencies_hz(self) -> np.ndarray:
@@ -283,10 +293,13 @@ class _Basis:
         for i in range(self.n_head):
             out[:, i] = zinv**i
         z = 1.0 / zinv
-        for j, (re, im) in enumerate(self._discrete_poles()):
+        pairs = self._discrete_poles()
+        for j, (re, im) in enumerate(pairs):
             det = (z - re) ** 2 + im * im
             out[:, self.n_head + 2 * j] = (z - re) / det
             out[:, self.n_head + 2 * j + 1] = im / det
+        for r, zr in enumerate(self.reals):
+            out[:, self.n_head + 2 * len(pairs) + r] = 1.0 / (z - zr)
         if not self.dsp_mult:
             return out
         return out * self.dsp.multiplier(f)[:, None]
@@ -309,6 +322,8 @@ class _Basis:
         return kd[inv] * saved.multiplier(f)
 
     def _discrete_poles(self):
+        if self.zsections is not None:
+            return list(self.zsections)
         T = self.dsp.dt
         out = []
         for wp, z in self.sections:
@@ -351,7 +366,8 @@ class _Basis:
                 blocks_a.append(A)
                 blocks_b.append(B)
                 blocks_c.append(taps[1:last + 1].reshape(1, -1))
-            for j, (re, im) in enumerate(self._discrete_poles()):
+            pairs = self._discrete_poles()
+            for j, (re, im) in enumerate(pairs):
                 ia, ib = self.n_head + 2 * j, self.n_head + 2 * j + 1
                 if not (keep[ia] or keep[ib]):
                     continue
@@ -359,6 +375,12 @@ class _Basis:
                 blocks_a.append(np.array([[re, -im], [im, re]]))
                 blocks_b.append(np.array([[1.0], [0.0]]))
                 blocks_c.append(np.array([[x[ia] * keep[ia], x[ib] * keep[ib]]]))
+            for r, zr in enumerate(self.reals):
+                i = self.n_head + 2 * len(pairs) + r
+                if keep[i]:
+                    blocks_a.append(np.array([[zr]]))
+                    blocks_b.append(np.array([[1.0]]))
+                    blocks_c.append(np.array([[x[i]]]))
             dt = self.dsp.dt
         if blocks_a:
             A = sl.block_diag(*blocks_a)
@@ -631,39 +653,52 @@ class DampingLimit(Result):
         return float(val / self.ns_per_m)
 
     def reduced_controller(self, order: int, *, refit: bool = True) -> ct.StateSpace:
-        """The (continuous) limit controller reduced to ``order`` states: a synthesis start.
+        """The limit controller reduced to ``order`` states: a synthesis start.
 
-        Balanced truncation (:func:`~hinf_casadi.synthesis.balanced_truncation`) keeps
-        the limit's dominant poles; a truncation is in general not passive. With
-        ``refit`` the truncation's poles are kept and its residues and feed-through are
-        re-optimized by this limit's LP (the same band, box and floor), which gives the
-        best controller found with those poles, passive again (rechecked like the
-        limit). Pass it as ``hc.synthesize(..., init=...)``.
+        Continuous limit: balanced truncation
+        (:func:`~hinf_casadi.synthesis.balanced_truncation`) keeps the limit's dominant
+        poles; a truncation is in general not passive. With ``refit`` the truncation's
+        poles are kept and its residues and feed-through are re-optimized by this
+        limit's LP (the same band, box and floor), which gives the best controller found
+        with those poles, passive again (rechecked like the limit).
+
+        Sampled limit: balanced truncation of K_d keeps the large, cancelling
+        low-frequency coefficients of the LP's solution (poles at ~1 Hz) and loses what
+        matters, so the poles come from a weighted fit instead: Sanathanan-Koerner
+        least squares of K_d(e^{j w T}) (relative error, ``band_hz[0] / 20`` to 0.499 fs)
+        at orders ``order``, ``order + 2`` and ``order + 4``; every subset of ``order``
+        poles of those fits (conjugate pairs together) is scored by a coarse LP over the
+        residues, and the best set is refit by this limit's LP (always: a fit is not
+        passive). Returned is the **continuous Tustin prototype** of that K_d
+        (:func:`hinf_casadi.sampling.tustin_prototype`, the chain's prewarping): the
+        start a design made for the chain takes, ``hc.synthesize(..., dsp=lim.dsp,
+        init=lim.reduced_controller(k))``; its Tustin transform is the refit K_d.
 
         Parameters
         ----------
         order : int
             States wanted, in [0, controller.nstates].
         refit : bool
-            Re-optimize the residues for the floor (default True); False: the plain
-            truncation.
+            Continuous limit: re-optimize the residues for the floor (default True);
+            False: the plain truncation. A sampled limit is always refit.
 
         Returns
         -------
         control.StateSpace
+            Continuous (for a sampled limit: the Tustin prototype of the refit K_d).
 
         Raises
         ------
         ParameterError
-            A sampled limit (discrete controller), or ``order`` out of range.
+            ``order`` out of range.
+        SynthesisError
+            The refit LP fails.
         """
         from .reduction import balanced_truncation
 
-        if self.dsp is not None:
-            raise ParameterError(
-                f"reduced_controller on a sampled limit (dsp fs = {self.dsp.fs:g} Hz); "
-                "allowed: a continuous-time limit (dsp=None)")
         order = v.integer("order", order, 0, self.controller.nstates)
+        if self.dsp is not None:
+            return self._reduced_sampled(order)
         if order == self.controller.nstates:
             return self.controller
         Kr = balanced_truncation(self.controller, order, scaling=False)
@@ -676,6 +711,48 @@ class DampingLimit(Result):
                      None, self.structure_damping_ns_per_m, self.above_hz,
                      time.perf_counter())
         return lim.controller
+
+    def reduced_limit(self, order: int) -> DampingLimit:
+        """Sampled limit: the refit of :meth:`reduced_controller` as a DampingLimit.
+
+        Its ``controller`` is the discrete K_d of ``order`` states, ``ns_per_m`` its
+        rechecked in-band value (exact box minimum on a 4x denser grid, Brent
+        refinement) and ``floor_slack_ns_per_m`` the floor's recheck.
+
+        Parameters
+        ----------
+        order : int
+            States, in [0, controller.nstates].
+
+        Returns
+        -------
+        DampingLimit
+
+        Raises
+        ------
+        ParameterError
+            A continuous limit, or ``order`` out of range.
+        """
+        if self.dsp is None:
+            raise ParameterError("reduced_limit on a continuous limit; allowed: a sampled "
+                                 "limit (dsp=...); use reduced_controller")
+        order = v.integer("order", order, 0, self.controller.nstates)
+        poles = _fit_pole_sets(self, order)
+        best = max(poles, key=lambda z: _screen_value(self, z)) if poles else np.zeros(0)
+        from dataclasses import replace
+
+        spec = replace(self.basis, points_per_decade=min(self.basis.points_per_decade,
+                                                         REFIT_POINTS_PER_DECADE),
+                       n_images=min(self.basis.n_images, REFIT_IMAGES))
+        B = _Basis(spec, self.dsp, poles=best)
+        return _solve(B, self.actuator, self.uncertainty, self.band_hz[0], self.band_hz[1],
+                      self.dsp, self.structure_damping_ns_per_m, self.above_hz,
+                      time.perf_counter())
+
+    def _reduced_sampled(self, order: int) -> ct.StateSpace:
+        from ..sampling import tustin_prototype
+
+        return tustin_prototype(self.reduced_limit(order).controller, self.dsp)
 
     def summary(self) -> str:
         """One line: the value, the chain, the floor, the basis and the recheck."""
@@ -797,6 +874,124 @@ def worst_in_band(controller, actuator, uncertainty, band_hz=DAMPING_BAND_HZ, *,
     fb = np.geomspace(f1, f2, 2000)
     resp = _Response(K, dsp)
     return float(_minimum(lambda f: _worst(resp(f), f, actuator, uncertainty)[0], fb)[0])
+
+
+# --------------------------------------------------------------------------- sampled starts
+
+#: Sanathanan-Koerner iterations of the pole fit of a sampled reduced controller
+SK_ITERATIONS = 30
+#: fitted poles are kept inside this radius (|z| < 1: a stable K_d)
+SK_MAX_RADIUS = 0.999
+#: at most this many pole subsets are scored per reduction
+MAX_SUBSETS = 400
+#: grid of the refit LP of a sampled reduced controller (the design re-checks it densely)
+REFIT_POINTS_PER_DECADE, REFIT_IMAGES = 50, 10
+
+
+def _discrete_frf(K: ct.StateSpace, f) -> np.ndarray:
+    """K_d(e^{j w T}) of a discrete SISO StateSpace at f (Hz), without the chain."""
+    A, B, C, D = controller_matrices(K)
+    z = np.exp(2j * math.pi * np.asarray(f, dtype=float) * float(K.dt))
+    n = A.shape[0]
+    if not n:
+        return np.full(z.shape, complex(D[0, 0]))
+    A, B, C, _ = balance_states(A, B, C)
+    xs = np.linalg.solve(z.reshape(-1, 1, 1) * np.eye(n) - A,
+                         np.broadcast_to(B.astype(complex), (z.size, n, 1)))
+    return (C @ xs)[:, 0, 0] + D[0, 0]
+
+
+def _sk_poles(H, z, order):
+    """Poles of an order-``order`` fit N(z^-1) / D(z^-1) of H at z (relative least squares,
+    Sanathanan-Koerner iterations; poles reflected into |z| <= SK_MAX_RADIUS)."""
+    if order == 0:
+        return np.zeros(0, dtype=complex)
+    zi = 1.0 / z
+    Vn = np.stack([zi**i for i in range(order + 1)], 1)
+    Vd = np.stack([zi**i for i in range(1, order + 1)], 1)
+    w0 = 1.0 / np.maximum(np.abs(H), 1e-300)
+    den = np.zeros(order)
+    for _ in range(SK_ITERATIONS):
+        w = w0 / np.abs(1.0 + Vd @ den)
+        M = np.hstack([Vn, -H[:, None] * Vd]) * w[:, None]
+        rhs = H * w
+        sol = np.linalg.lstsq(np.vstack([M.real, M.imag]),
+                              np.concatenate([rhs.real, rhs.imag]), rcond=None)[0]
+        den = sol[order + 1:]
+        r = np.roots(np.concatenate([[1.0], den]))
+        big = np.abs(r) > SK_MAX_RADIUS
+        if np.any(big):
+            r = np.where(big, r / np.abs(r) ** 2, r)
+            r = np.where(np.abs(r) > SK_MAX_RADIUS, SK_MAX_RADIUS * r / np.abs(r), r)
+            den = np.real(np.poly(r))[1:]
+    r = np.roots(np.concatenate([[1.0], den]))
+    r = np.where(np.abs(r) > SK_MAX_RADIUS, SK_MAX_RADIUS * r / np.abs(r), r)
+    return np.where(np.abs(r.imag) <= 1e-9 * np.maximum(np.abs(r), 1e-300), r.real + 0j, r)
+
+
+def _fit_pole_sets(lim: DampingLimit, order: int) -> list:
+    """Candidate discrete pole sets of ``order`` poles for a sampled reduced controller."""
+    if order == 0:
+        return [np.zeros(0, dtype=complex)]
+    dsp = lim.dsp
+    f = np.geomspace(lim.band_hz[0] / 20.0, 0.499 * dsp.fs, 600)
+    H = _discrete_frf(lim.controller, f)
+    z = np.exp(2j * math.pi * f * dsp.dt)
+    out, seen = [], set()
+    for n_fit in (order, order + 2, order + 4):
+        if n_fit > lim.controller.nstates:
+            continue
+        r = _sk_poles(H, z, n_fit)
+        units = [[p, np.conj(p)] for p in r if p.imag > 0] + [[p] for p in r if p.imag == 0]
+        count = 0
+        for m in range(1, len(units) + 1):
+            for sub in itertools.combinations(range(len(units)), m):
+                if sum(len(units[i]) for i in sub) != order or count >= MAX_SUBSETS:
+                    continue
+                zs = np.array([q for i in sub for q in units[i]], dtype=complex)
+                key = tuple(np.round(np.sort_complex(zs), 9))
+                if key not in seen:
+                    seen.add(key)
+                    out.append(zs)
+                    count += 1
+    return out
+
+
+#: the coarse grid of the subset scoring
+_SCREEN_BASIS = LimitBasis(points_per_decade=30, n_images=6)
+
+
+def _screen_value(lim: DampingLimit, poles) -> float:
+    """A coarse LP over the residues of K_d with the given poles: its in-band value on
+    the corners, edge midpoints and centre of the box (no cuts, no recheck)."""
+    dsp = lim.dsp
+    B = _Basis(_SCREEN_BASIS, dsp, poles=poles)
+    f1, f2 = lim.band_hz
+    fb, fa = _base_grid(B, f1, f2, dsp, 1)
+    act = _act(lim.actuator, lim.uncertainty)
+    fl = _floor(fa, lim.structure_damping_ns_per_m, lim.above_hz)
+    rows = _Rows(B.size)
+    phia, phib = B.response(fa), B.response(fb)
+    zero = fl == 0.0
+    box_p = 1.0 + BOX_MARGIN
+    for dk, dc in _corners(box_p):
+        if np.any(zero):
+            z0, a = _sign_rows(act, fa[zero], phia[zero], dk, dc)
+            rows.add(z0, a, -SIGN_MARGIN, 0.0)
+    pts = _corners(box_p) + [(0.0, box_p), (0.0, -box_p), (box_p, 0.0), (-box_p, 0.0)]
+    if np.any(~zero):
+        for dk, dc in pts:
+            z0, a = _rez_rows(act, fa[~zero], phia[~zero], dk, dc)
+            rows.add(z0, a, fl[~zero], 0.0)
+    for dk, dc in _corners(1.0) + [(0.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 0.0),
+                                   (-1.0, 0.0)]:
+        z0, a = _rez_rows(act, fb, phib, dk, dc)
+        rows.add(z0, a, 0.0, 1.0)
+    A_ub, b_ub = rows.matrices()
+    try:
+        return _solve_lp(A_ub, b_ub, B.size, set(), _SCREEN_BASIS.bound_for(dsp))[1]
+    except SynthesisError:
+        return -math.inf
 
 
 def _base_grid(basis: _Basis, f1, f2, dsp, density):
