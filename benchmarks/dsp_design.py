@@ -33,7 +33,8 @@ Two starts (``--starts engine,limit``):
   n_taps=25))`` once per chain (its time is reported on its own), then per order
   ``K0 = lim.reduced_controller(k)`` (the Tustin prototype of a refit order-k K_d) and
   ``synthesize(..., init=K0)``. The time is reduced_controller + synthesize; the row
-  also reports the start's own rechecked value.
+  also reports the start's own rechecked value. ``--pole-search N`` adds N LP
+  evaluations of a Nelder-Mead search over the start's poles.
 
 Timing: one untimed warm-up design per order (it compiles the NLP of that structure
 into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,
@@ -151,6 +152,9 @@ def main(argv=None) -> int:
     ap.add_argument("--starts", default="engine,limit",
                     help="engine: the engine's own starts; limit: init = "
                     "damping_limit(...).reduced_controller(order)")
+    ap.add_argument("--pole-search", type=int, default=0,
+                    help="limit start: LP evaluations of the local pole search after the fit "
+                    "(reduced_limit(pole_search=...); default 0)")
     ap.add_argument("--out", default="./bench_out")
     ap.add_argument("--update-results", action="store_true",
                     help="write into benchmarks/results instead of --out")
@@ -199,7 +203,7 @@ def main(argv=None) -> int:
                 t_start = 0.0
                 if start == "limit":
                     t0 = time.perf_counter()
-                    red = lim.reduced_limit(order)
+                    red = lim.reduced_limit(order, pole_search=args.pole_search)
                     init = hc.sampling.tustin_prototype(red.controller, chains[c])
                     t_start = time.perf_counter() - t0
                     row.update({"init": "lim.reduced_controller(order)",
@@ -212,6 +216,7 @@ def main(argv=None) -> int:
                 d, wall, status = design_for(plant, chains[c], order, init=init)
                 prev = d if d is not None else prev
                 row.update({"status": status, "time_s": wall + t_start,
+                            "pole_search": args.pole_search if start == "limit" else None,
                             "synthesize_time_s": wall})
                 if d is not None:
                     row.update(check(d, act, unc))

@@ -135,3 +135,16 @@ def test_reduced_sampled_order_range(lim_d):
         lim_d.reduced_controller(lim_d.controller.nstates + 1)
     K = lim_d.reduced_controller(0)
     assert K.nstates == 0 and math.isfinite(float(K.D[0, 0]))
+
+
+def test_pole_search_never_loses_and_keeps_the_floor(lim_d):
+    sets = lm._fit_pole_sets(lim_d, 2)
+    start = max(sets, key=lambda z: lm._screen_value(lim_d, z))
+    found = lm._search_poles(lim_d, start, 12)
+    assert found.size == start.size
+    assert np.all(np.abs(found) < 1.0)
+    assert lm._screen_value(lim_d, found) >= lm._screen_value(lim_d, start) - 1e-9
+    red = lim_d.reduced_limit(2, pole_search=12)
+    assert red.floor_met and np.all(np.abs(np.linalg.eigvals(red.controller.A)) < 1.0)
+    with pytest.raises(hc.ParameterError, match="pole_search"):
+        lim_d.reduced_limit(2, pole_search=-1)

@@ -652,7 +652,8 @@ class DampingLimit(Result):
                                 dsp=self.dsp)
         return float(val / self.ns_per_m)
 
-    def reduced_controller(self, order: int, *, refit: bool = True) -> ct.StateSpace:
+    def reduced_controller(self, order: int, *, refit: bool = True,
+                           pole_search: int = 0) -> ct.StateSpace:
         """The limit controller reduced to ``order`` states: a synthesis start.
 
         Continuous limit: balanced truncation
@@ -681,6 +682,9 @@ class DampingLimit(Result):
         refit : bool
             Continuous limit: re-optimize the residues for the floor (default True);
             False: the plain truncation. A sampled limit is always refit.
+        pole_search : int
+            Sampled limit only: LP evaluations of a local search over the poles after
+            the fit (:meth:`reduced_limit`; default 0, none).
 
         Returns
         -------
@@ -698,7 +702,7 @@ class DampingLimit(Result):
 
         order = v.integer("order", order, 0, self.controller.nstates)
         if self.dsp is not None:
-            return self._reduced_sampled(order)
+            return self._reduced_sampled(order, pole_search)
         if order == self.controller.nstates:
             return self.controller
         Kr = balanced_truncation(self.controller, order, scaling=False)
@@ -712,7 +716,7 @@ class DampingLimit(Result):
                      time.perf_counter())
         return lim.controller
 
-    def reduced_limit(self, order: int) -> DampingLimit:
+    def reduced_limit(self, order: int, *, pole_search: int = 0) -> DampingLimit:
         """Sampled limit: the refit of :meth:`reduced_controller` as a DampingLimit.
 
         Its ``controller`` is the discrete K_d of ``order`` states, ``ns_per_m`` its
@@ -723,6 +727,11 @@ class DampingLimit(Result):
         ----------
         order : int
             States, in [0, controller.nstates].
+        pole_search : int
+            0 (default): the best fitted pole subset. > 0: then at most this many
+            evaluations of a Nelder-Mead search over the poles (radius and angle of each
+            pair, each real pole), each scored by the coarse LP over the residues (convex
+            for fixed poles); the best set is refit. About 0.2-0.5 s per evaluation.
 
         Returns
         -------
@@ -737,8 +746,11 @@ class DampingLimit(Result):
             raise ParameterError("reduced_limit on a continuous limit; allowed: a sampled "
                                  "limit (dsp=...); use reduced_controller")
         order = v.integer("order", order, 0, self.controller.nstates)
+        pole_search = v.integer("pole_search", pole_search, 0, 100000)
         poles = _fit_pole_sets(self, order)
         best = max(poles, key=lambda z: _screen_value(self, z)) if poles else np.zeros(0)
+        if pole_search and best.size:
+            best = _search_poles(self, best, pole_search)
         from dataclasses import replace
 
         spec = replace(self.basis, points_per_decade=min(self.basis.points_per_decade,
@@ -749,10 +761,11 @@ class DampingLimit(Result):
                       self.dsp, self.structure_damping_ns_per_m, self.above_hz,
                       time.perf_counter())
 
-    def _reduced_sampled(self, order: int) -> ct.StateSpace:
+    def _reduced_sampled(self, order: int, pole_search: int = 0) -> ct.StateSpace:
         from ..sampling import tustin_prototype
 
-        return tustin_prototype(self.reduced_limit(order).controller, self.dsp)
+        return tustin_prototype(self.reduced_limit(order, pole_search=pole_search).controller,
+                                self.dsp)
 
     def summary(self) -> str:
         """One line: the value, the chain, the floor, the basis and the recheck."""
@@ -955,6 +968,49 @@ def _fit_pole_sets(lim: DampingLimit, order: int) -> list:
                     out.append(zs)
                     count += 1
     return out
+
+
+def _search_poles(lim: DampingLimit, poles, max_evaluations: int):
+    """Nelder-Mead over the poles (pairs: radius and angle; reals: position), each point
+    scored by :func:`_screen_value`; the best set found (never worse than ``poles``)."""
+    pairs = [p for p in poles if p.imag > 0]
+    n_real = sum(1 for p in poles if p.imag == 0)
+    rmax = SK_MAX_RADIUS
+
+    def atanh(y):
+        return math.atanh(min(max(y, -1 + 1e-9), 1 - 1e-9))
+
+    def enc(zs):
+        x = []
+        for p in (q for q in zs if q.imag > 0):
+            x += [atanh(2 * abs(p) / rmax - 1), atanh(2 * np.angle(p) / math.pi - 1)]
+        for p in (q for q in zs if q.imag == 0):
+            x.append(atanh(p.real / rmax))
+        return np.array(x)
+
+    def dec(x):
+        out = []
+        for i in range(len(pairs)):
+            r = rmax * (math.tanh(x[2 * i]) + 1) / 2
+            th = math.pi * (math.tanh(x[2 * i + 1]) + 1) / 2
+            out += [r * np.exp(1j * th), r * np.exp(-1j * th)]
+        for i in range(n_real):
+            out.append(complex(rmax * math.tanh(x[2 * len(pairs) + i]), 0.0))
+        return np.array(out, dtype=complex)
+
+    x0 = enc(poles)
+    best = [_screen_value(lim, dec(x0)), x0]
+
+    def obj(x):
+        val = _screen_value(lim, dec(x))
+        if val > best[0]:
+            best[0], best[1] = val, np.array(x, dtype=float)
+        return -val if math.isfinite(val) else 1e30
+
+    optimize.minimize(obj, x0, method="Nelder-Mead",
+                      options={"maxfev": int(max_evaluations), "xatol": 1e-4, "fatol": 1e-3,
+                               "adaptive": True})
+    return dec(best[1])
 
 
 #: the coarse grid of the subset scoring
