@@ -102,13 +102,16 @@ def run(cases, quick=False):
 
 
 def _markdown(rows):
-    out = ["| case | N s/m | goal | met | basis / start | time [s] |", "|---|---|---|---|---|---|"]
+    out = ["| case | N s/m | LP value | repair scale | goal | met | basis / start | time [s] |",
+           "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         goal = "" if r.get("goal") is None else f"{r['goal']:g}"
         met = "" if r.get("met") is None else ("yes" if r["met"] else "no")
         extra = r.get("basis", f"start beta* {r.get('start_beta', float('nan')):.3g}")
-        out.append(f"| {r['case']} | {r['ns_per_m']:.2f} | {goal} | {met} | {extra} | "
-                   f"{r['time_s']:.1f} |")
+        lp = "" if r.get("lp_value") is None else f"{r['lp_value']:.2f}"
+        sc = "" if r.get("repair_scale") is None else f"{r['repair_scale']:.4f}"
+        out.append(f"| {r['case']} | {r['ns_per_m']:.2f} | {lp} | {sc} | {goal} | {met} | "
+                   f"{extra} | {r['time_s']:.1f} |")
     return "\n".join(out) + "\n"
 
 

@@ -9,8 +9,10 @@ from __future__ import annotations
 import json
 import math
 
+import control as ct
 import numpy as np
 import pytest
+import scipy.linalg
 
 import hinf_casadi as hc
 from hinf_casadi.synthesis import DampingLimit, LimitBasis
@@ -130,9 +132,26 @@ def test_sampled_limit_recheck_and_floor(lim_d, act, unc, chain):
     wa = np.min([_re_za(act, unc, ka, fa, dk, dc) for dk in box for dc in box], axis=0)
     assert np.all(wa + floor >= -1e-6)
     assert lim_d.floor_met and math.isnan(lim_d.passivity_margin)
+    # the LP's value on its grid and the rechecked value of the realized controller agree
+    assert lim_d.lp_value * (1 - 2e-2) <= lim_d.ns_per_m <= lim_d.lp_value * (1 + 1e-3)
+    assert 0.99 <= lim_d.repair_scale <= 1.0
     assert lim_d.floor_slack_ns_per_m >= -1e-6
     with pytest.raises(hc.ParameterError, match="reduced_controller"):
         lim_d.reduced_controller(2)
+
+
+def test_sampled_richer_basis_never_lowers_the_value(act, unc, chain):
+    # 3 of the 5 section frequencies and 3 of the 5 taps: the coarse basis is in the rich one
+    kw = {"dsp": chain, "structure_damping_ns_per_m": 50.0, "above_hz": 1000.0}
+    coarse = hc.damping_limit(act, unc, BAND, basis=LimitBasis(
+        n_sections=3, n_taps=3, points_per_decade=25, n_images=6), **kw)
+    rich = hc.damping_limit(act, unc, BAND, basis=LimitBasis(
+        n_sections=5, n_taps=5, points_per_decade=25, n_images=6), **kw)
+    assert rich.n_basis > coarse.n_basis
+    assert rich.ns_per_m >= coarse.ns_per_m * (1 - 1e-2)
+    for lim in (coarse, rich):
+        assert lim.floor_met
+        assert np.all(np.abs(np.linalg.eigvals(lim.controller.A)) < 1.0)
 
 
 @pytest.mark.parametrize(("kwargs", "name"), [
@@ -158,6 +177,7 @@ def test_bad_inputs_name_the_parameter(act, unc, kwargs, name):
     ({"f_min_hz": 10.0, "f_max_hz": 5.0}, "f_max_hz"),
     ({"n_taps": 0}, "n_taps"),
     ({"coefficient_bound": -1.0}, "coefficient_bound"),
+    ({"rcond": 1.0}, "rcond"),
 ])
 def test_bad_basis_names_the_parameter(kwargs, name):
     with pytest.raises(hc.ParameterError, match=name):
@@ -172,3 +192,39 @@ def test_wrong_types_and_box(act, unc):
     big = hc.ActuatorUncertainty.fraction(act, 0.995, 0.5)
     with pytest.raises(hc.ParameterError, match="uncertainty"):
         hc.damping_limit(act, big, BAND, basis=COARSE)
+
+
+def test_controller_response_matches_python_control():
+    # the Schur-form evaluation of the recheck against python-control's own, on a seeded
+    # random stable controller, continuous and discrete (through the chain)
+    from hinf_casadi.synthesis.limit import controller_response
+
+    rng = np.random.default_rng(20)
+    n = 9
+    A = rng.standard_normal((n, n))
+    A -= (np.max(np.linalg.eigvals(A).real) + 1.0) * np.eye(n)
+    B, C, D = rng.standard_normal((n, 1)), rng.standard_normal((1, n)), [[0.3]]
+    f = np.geomspace(0.01, 10.0, 57)
+    Kc = ct.ss(A, B, C, D)
+    ref = np.array([complex(Kc(2j * np.pi * fi)) for fi in f])
+    assert np.allclose(controller_response(Kc, f), ref, rtol=1e-10, atol=0.0)
+    Ad = scipy.linalg.expm(A * 0.05)
+    Kd = ct.ss(Ad, B, C, D, 0.05)
+    dsp = hc.Sampled(20.0, delay_samples=1)
+    fd = np.geomspace(0.01, 60.0, 57)
+    refd = np.array([complex(Kd(np.exp(2j * np.pi * fi * 0.05))) for fi in fd])
+    assert np.allclose(controller_response(Kd, fd, dsp), refd * dsp.multiplier(fd),
+                       rtol=1e-10, atol=0.0)
+
+
+def test_orthonormal_coordinates_solve_the_same_lp(act, unc):
+    # unbounded continuous LP: orthonormal coordinates (default) and plain column-normalized
+    # coefficients are the same LP, so the same optimum (up to HiGHS' tolerances)
+    basis = LimitBasis(n_sections=6, points_per_decade=40)
+    plain = hc.damping_limit(act, unc, BAND, basis=LimitBasis(n_sections=6,
+                                                               points_per_decade=40,
+                                                               rcond=None))
+    ortho = hc.damping_limit(act, unc, BAND, basis=basis)
+    assert ortho.lp_value == pytest.approx(plain.lp_value, rel=1e-5)
+    assert ortho.ns_per_m == pytest.approx(plain.ns_per_m, rel=1e-3)
+    assert ortho.success and plain.success

@@ -47,18 +47,24 @@ evaluated on a 4x denser grid and, between its points, at the Brent-refined loca
 minima of the floor slack; frequencies where the floor is violated are added to the
 LP's grid and it is solved again. Sign rows ask L / m0 >= ``SIGN_MARGIN``.
 
-Conditioning. The unbounded LP builds its optimum from huge, cancelling coefficients
-of neighbouring sections (in continuous time, scaled coefficients of 1e8; the value
-still rises with the bound: 153 N s/m at 1e3, 172 at 1e4, 185 at 1e6, 192 unbounded),
-and HiGHS then leaves row violations of ~5e-3 N s/m. Two things keep the result
-exact anyway: (1) with a DSP the coefficients are bounded
-(:data:`SAMPLED_COEFFICIENT_BOUND`, column-normalized units), where the low-frequency
-rows (L has the factor k / w in front of Im K_eff, and the delay's phase must be
-compensated) are otherwise unresolvable; (2) a final exact repair: Re Z_a (and L) of
-lam K is the convex combination of those of K and of K = 0, and K = 0 is strictly
+Conditioning. Neighbouring sections of a basis are nearly dependent (the normalized
+columns of the sampled rows have a condition number of ~1e16), and the LP's optimum is
+built from huge, cancelling coefficients in them. Solved over the plain coefficients,
+HiGHS leaves row violations of ~5e-3 N s/m, and a bound on the coefficients (which
+keeps them resolvable) costs value (66.1 instead of 71 N s/m at 10 kHz). So the LP is
+solved in **orthonormal coordinates** (:class:`_LP`): the column-normalized rows of the
+base grid are factored An = U S V^T, the LP's variables are z = S V^T x_n (the rows are
+U z, orthonormal columns: a bound on |z_i| bounds what the rows see, not the
+cancellation), and directions with S_i < ``rcond`` S_0 (no effect on any row to working
+precision) are dropped. With a DSP the coordinates are bounded,
+|z_i| <= :data:`SAMPLED_COEFFICIENT_BOUND` (the low-frequency rows, where L has the
+factor k / w in front of Im K_eff, are otherwise unresolvable); in continuous time they
+are not. Rows are generated (the LP is solved over a working set and every violated row
+is added). What the LP's accuracy leaves is removed by a final exact repair: Re Z_a (and
+L) of lam K is the convex combination of those of K and of K = 0, and K = 0 is strictly
 passive (L / m0 = c > 0, Re Z_a + floor > 0), so scaling K by
-lam = s0 / (s0 - s_min) < 1 at the refined worst frequency removes what the LP's
-accuracy left (:attr:`DampingLimit.repair_scale`, typically 0.98-1).
+lam = s0 / (s0 - s_min) < 1 at the refined worst frequency removes a violation
+(:attr:`DampingLimit.repair_scale`, typically 0.99-1).
 
 Bases
 -----
@@ -75,9 +81,10 @@ What the value is
 returned controller (continuous: the exact worst case over the box on a refined grid,
 :meth:`~hinf_casadi.PassivityReport.min_added_damping`; sampled: the exact box minimum
 at every frequency of a 4x denser grid, with Brent refinement), **not an upper
-bound**: a richer basis can only raise it (every basis function of a coarser basis
-that is also in the richer one keeps its solution feasible), and no claim is made
-that a controller outside the basis cannot do better.
+bound**: a richer basis raises it (every basis function of a coarser basis that is
+also in the richer one keeps its solution feasible; exactly so without a coordinate
+bound and with ``rcond`` small, up to the repair and the LP's accuracy otherwise), and
+no claim is made that a controller outside the basis cannot do better.
 """
 
 from __future__ import annotations
@@ -90,6 +97,8 @@ import control as ct
 import numpy as np
 import scipy.linalg as sl
 from scipy import optimize
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from .. import _validate as v
 from .._result import Result
@@ -117,8 +126,11 @@ CUT_RTOL = 1e-5
 FLOOR_ATOL = 1e-6
 #: cutting-plane rounds at most
 MAX_ROUNDS = 25
-#: default coefficient bound of a sampled basis (column-normalized units)
-SAMPLED_COEFFICIENT_BOUND = 1e6
+#: default bound of a sampled basis' LP coordinates (orthonormal units: N s/m of the rows)
+SAMPLED_COEFFICIENT_BOUND = 1e4
+#: a row outside the LP's working set enters it when violated by more than this
+#: (relative to max(1, |t|))
+_GEN_RTOL = 1e-9
 #: states of a controller evaluated together (memory of the batched solve)
 _CHUNK = 256
 
@@ -143,16 +155,20 @@ class LimitBasis:
     n_images : int
         Sampled only: the grid covers f up to ``n_images`` x fs (>= 2). Default 20.
     coefficient_bound : float or None
-        Bound on each coefficient in column-normalized units (> 0): it keeps the LP
-        well conditioned (an unbounded LP builds its optimum from huge cancelling
-        coefficients that its solver cannot resolve). Default None: unbounded in
+        Bound (> 0) on each of the LP's coordinates: orthonormal ones (module
+        docstring, N s/m of the rows), or the column-normalized coefficients with
+        ``rcond=None``. It keeps the sampled LP resolvable. Default None: unbounded in
         continuous time, :data:`SAMPLED_COEFFICIENT_BOUND` with a DSP.
+    rcond : float or None
+        In (0, 1): the LP is solved in orthonormal coordinates of the basis' columns,
+        dropping directions whose singular value is below ``rcond`` times the largest
+        (default 1e-12). None: over the column-normalized coefficients.
 
     Attributes
     ----------
     n_sections, zetas, f_min_hz, f_max_hz, n_taps, points_per_decade, n_images
         As given.
-    coefficient_bound : float or None
+    coefficient_bound, rcond : float or None
         As given.
     """
 
@@ -164,6 +180,7 @@ class LimitBasis:
     points_per_decade: int = 100
     n_images: int = 20
     coefficient_bound: float | None = None
+    rcond: float | None = 1e-12
 
     def __post_init__(self):
         object.__setattr__(self, "n_sections",
@@ -194,6 +211,9 @@ class LimitBasis:
         if self.coefficient_bound is not None:
             object.__setattr__(self, "coefficient_bound", v.positive(
                 "basis.coefficient_bound", self.coefficient_bound))
+        if self.rcond is not None:
+            object.__setattr__(self, "rcond", v.in_range("basis.rcond", self.rcond, 0.0, 1.0,
+                                                         lo_open=True, hi_open=True))
 
     def bound_for(self, dsp: Sampled | None = None) -> float | None:
         """The coefficient bound used with ``dsp`` (None: unbounded).
@@ -392,13 +412,28 @@ def controller_response(K: ct.StateSpace, frequency_hz, dsp: Sampled | None = No
 
 
 class _Response:
-    """K(j w) or K_eff(j w) of one realization, balanced once (see controller_response)."""
+    """K(j w) or K_eff(j w) of one realization, balanced and split into blocks once.
+
+    (see controller_response) The states fall apart into the connected components of
+    A's sparsity (a section, the FIR shift register); each component's batched solve
+    is exact for it (no rounding mixes one block into another, which matters where Im K
+    is tiny, near DC), and costs O(m^3) per point for a block of m states instead of
+    O(n^3) for the whole.
+    """
 
     def __init__(self, K: ct.StateSpace, dsp: Sampled | None):
         A, B, C, D = controller_matrices(K)
+        self.blocks = []
         if A.shape[0]:
             A, B, C, _ = balance_states(A, B, C)
-        self.A, self.B, self.C, self.d = A, B.astype(complex), C, complex(D[0, 0])
+            n_comp, label = connected_components(csr_matrix((A != 0) | (A.T != 0)),
+                                                 directed=False)
+            for j in range(n_comp):
+                idx = np.flatnonzero(label == j)
+                if np.any(B[idx] != 0) and np.any(C[:, idx] != 0):
+                    self.blocks.append((A[np.ix_(idx, idx)], B[idx].astype(complex),
+                                        C[:, idx]))
+        self.d = complex(D[0, 0])
         self.dsp = dsp
 
     def __call__(self, frequency_hz) -> np.ndarray:
@@ -409,18 +444,16 @@ class _Response:
         else:
             uniq, inv = np.unique(np.mod(f, dsp.fs), return_inverse=True)
             pts = np.exp(2j * math.pi * uniq / dsp.fs)
-        n = self.A.shape[0]
-        if n:
-            vals = np.empty(pts.size, dtype=complex)
-            eye = np.eye(n)
-            for i0 in range(0, pts.size, _CHUNK):
-                p = pts[i0:i0 + _CHUNK]
-                xs = np.linalg.solve(p.reshape(-1, 1, 1) * eye - self.A,
-                                     np.broadcast_to(self.B, (p.size, n, 1)))
-                vals[i0:i0 + _CHUNK] = (self.C @ xs)[:, 0, 0]
-            vals = vals + self.d
-        else:
-            vals = np.full(pts.size, self.d)
+        vals = np.full(pts.size, self.d)
+        for A, B, C in self.blocks:
+            m = A.shape[0]
+            eye = np.eye(m)
+            chunk = max(_CHUNK, (_CHUNK * 64) // (m * m))
+            for i0 in range(0, pts.size, chunk):
+                p = pts[i0:i0 + chunk]
+                xs = np.linalg.solve(p.reshape(-1, 1, 1) * eye - A,
+                                     np.broadcast_to(B, (p.size, m, 1)))
+                vals[i0:i0 + chunk] += (C @ xs)[:, 0, 0]
         if dsp is None:
             return vals
         return vals[inv] * dsp.multiplier(f)
@@ -480,23 +513,81 @@ class _Rows:
         return np.vstack(self.A), np.concatenate(self.b)
 
 
-def _solve_lp(A, b, nb, nonneg, xmax=None):
-    """max t over A y <= b; columns normalized. Returns (x, t, result)."""
-    cs = np.linalg.norm(A[:, :nb], axis=0)
-    cs[cs == 0] = 1.0
-    As = A.copy()
-    As[:, :nb] /= cs
-    c = np.zeros(nb + 1)
-    c[-1] = -1.0
-    xm = None if xmax is None else float(xmax)
-    bounds = [(0.0, xm) if i in nonneg else (None if xm is None else -xm, xm)
-              for i in range(nb)] + [(None, None)]
-    r = optimize.linprog(c, A_ub=As, b_ub=b, bounds=bounds, method="highs")
-    if r.status != 0 or r.x is None:
-        raise SynthesisError(f"damping_limit: the LP failed (HiGHS status {r.status}: "
-                             f"{r.message})", status=str(r.message))
-    x = r.x[:nb] / cs
-    return x, float(r.x[-1]), r
+class _LP:
+    """max t over A y <= b, y = (x, t), in orthonormal coordinates of the basis' columns.
+
+    The columns of the first rows (the whole base grid) are normalized and
+    orthonormalized by an SVD, An = U S V^T: the LP is solved over the coordinates
+    z = S V^T x_n, whose columns U are orthonormal, so a bound on |z_i| bounds the
+    rows' values rather than cancelling coefficients; directions with
+    S_i < ``rcond`` S_0 (no effect on any row to working precision) are dropped. The
+    same transformation is kept for the rows of later rounds (a row's frequency is on,
+    or between points of, the base grid). Rows are generated: the LP is solved over a
+    working set (every 8th row and every band row at first), and every row its solution
+    violates is added until none is.
+    """
+
+    def __init__(self, nb, nonneg, bound, rcond):
+        self.nb, self.nonneg, self.bound, self.rcond = nb, sorted(nonneg), bound, rcond
+        self.T = self.cs = None
+        self.work = np.zeros(0, dtype=bool)
+        self.rank = nb
+        self.n_solves = 0
+
+    def _setup(self, A):
+        nb = self.nb
+        cs = np.linalg.norm(A[:, :nb], axis=0)
+        cs[cs == 0] = 1.0
+        if self.rcond is None:
+            self.T = np.eye(nb)
+        else:
+            _, sv, vt = np.linalg.svd(A[:, :nb] / cs, full_matrices=False)
+            r = max(1, int(np.sum(sv > self.rcond * sv[0])))
+            self.T = vt[:r].T / sv[:r]
+        self.cs, self.rank = cs, self.T.shape[1]
+
+    def solve(self, A, b):
+        """(x, t, result) of the LP over all rows A y <= b (rows only ever appended)."""
+        if self.T is None:
+            self._setup(A)
+        nb, r = self.nb, self.rank
+        M = np.hstack([(A[:, :nb] / self.cs) @ self.T, A[:, nb:]])
+        bb = b
+        if self.nonneg:
+            # x_i >= 0 (continuous feed-through): -T[i] z <= 0
+            M = np.vstack([M, np.hstack([-self.T[self.nonneg], np.zeros((len(self.nonneg), 1))])])
+            bb = np.concatenate([b, np.zeros(len(self.nonneg))])
+        n_old = self.work.size
+        work = np.ones(M.shape[0], dtype=bool)
+        if n_old == 0:
+            work[:] = False
+            work[::8] = True
+            work |= M[:, -1] != 0.0
+        else:
+            work[:n_old] = self.work[:n_old]
+        work[A.shape[0]:] = True
+        c = np.zeros(r + 1)
+        c[-1] = -1.0
+        zm = None if self.bound is None else float(self.bound)
+        bounds = [(None if zm is None else -zm, zm)] * r + [(None, None)]
+        while True:
+            res = optimize.linprog(c, A_ub=M[work], b_ub=bb[work], bounds=bounds,
+                                   method="highs")
+            self.n_solves += 1
+            if res.status == 3 and not np.all(work):
+                work[:] = True  # unbounded over the working set: all rows
+                continue
+            if res.status != 0 or res.x is None:
+                raise SynthesisError(f"damping_limit: the LP failed (HiGHS status "
+                                     f"{res.status}: {res.message})", status=str(res.message))
+            viol = M @ res.x - bb
+            new = (viol > _GEN_RTOL * max(1.0, abs(float(res.x[-1])))) & ~work
+            if not np.any(new):
+                break
+            work |= new
+        self.work = work[:A.shape[0]]
+        x = (self.T @ res.x[:r]) / self.cs
+        return x, float(res.x[-1]), res
 
 
 # --------------------------------------------------------------------------- the result
@@ -951,13 +1042,14 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
     fb_dense, fa_dense = _base_grid(B, f1, f2, dsp, 4)
     t_lp = 0.0
     n_rounds = 0
+    lp = _LP(nb, nonneg, basis.bound_for(dsp), basis.rcond)
     phia = B.response(fa)
     fl_dense = _floor(fa_dense, d, above_hz)
     x = t = None
     for n_rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (n_rounds is reported)
         A_ub, b_ub = rows.matrices()
         t1 = time.perf_counter()
-        x, t, _ = _solve_lp(A_ub, b_ub, nb, nonneg, basis.bound_for(dsp))
+        x, t, _ = lp.solve(A_ub, b_ub)
         t_lp += time.perf_counter() - t1
         # the LP's own accuracy in N s/m (its solution may violate rows by this much):
         # cuts below it would repeat forever
