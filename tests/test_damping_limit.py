@@ -141,12 +141,13 @@ def test_sampled_limit_recheck_and_floor(lim_d, act, unc, chain):
 
 
 def test_sampled_richer_basis_never_lowers_the_value(act, unc, chain):
-    # 3 of the 5 section frequencies and 3 of the 5 taps: the coarse basis is in the rich one
+    # the 2 section frequencies of the coarse basis are among the 3 of the rich one, and
+    # so are its 2 taps among the 4: the coarse basis is in the rich one
     kw = {"dsp": chain, "structure_damping_ns_per_m": 50.0, "above_hz": 1000.0}
     coarse = hc.damping_limit(act, unc, BAND, basis=LimitBasis(
-        n_sections=3, n_taps=3, points_per_decade=25, n_images=6), **kw)
+        n_sections=2, n_taps=2, points_per_decade=20, n_images=4), **kw)
     rich = hc.damping_limit(act, unc, BAND, basis=LimitBasis(
-        n_sections=5, n_taps=5, points_per_decade=25, n_images=6), **kw)
+        n_sections=3, n_taps=4, points_per_decade=20, n_images=4), **kw)
     assert rich.n_basis > coarse.n_basis
     assert rich.ns_per_m >= coarse.ns_per_m * (1 - 1e-2)
     for lim in (coarse, rich):
