@@ -64,7 +64,11 @@ is added). What the LP's accuracy leaves is removed by a final exact repair: Re 
 L) of lam K is the convex combination of those of K and of K = 0, and K = 0 is strictly
 passive (L / m0 = c > 0, Re Z_a + floor > 0), so scaling K by
 lam = s0 / (s0 - s_min) < 1 at the refined worst frequency removes a violation
-(:attr:`DampingLimit.repair_scale`, typically 0.99-1).
+(:attr:`DampingLimit.repair_scale`, typically 0.99-1). ``rcond`` trades value against
+that accuracy: with 185 functions, 1e-12 gives 71.4 N s/m at 10 kHz (repair 1.0) and
+178.9 at 20 kHz, where near-DC sign rows lose ~0.02 N s/m to the rounding of the
+cancelling coefficients and the repair costs 5 % (LP 188.7); 1e-11 gives 70.8 and 187.1
+(repair 1.0).
 
 Bases
 -----
