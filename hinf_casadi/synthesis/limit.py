@@ -1140,7 +1140,8 @@ def _screen_value(lim: DampingLimit, poles) -> float:
         rows.add(z0, a, 0.0, 1.0)
     A_ub, b_ub = rows.matrices()
     try:
-        return _solve_lp(A_ub, b_ub, B.size, set(), _SCREEN_BASIS.bound_for(dsp))[1]
+        return _LP(B.size, set(), _SCREEN_BASIS.bound_for(dsp), _SCREEN_BASIS.rcond).solve(
+            A_ub, b_ub)[1]
     except SynthesisError:
         return -math.inf
 
