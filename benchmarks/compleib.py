@@ -98,6 +98,17 @@ def _certify(plant, K):
     return float(g), stable
 
 
+def _engine_stats():
+    """What the compiled engine did so far in this process (cumulative; {} for an engine
+    without one): libraries loaded from the cache, NLPs on the virtual machine, background
+    compiles started, and the seconds of code generation."""
+    try:
+        from hinf_casadi.synthesis.fixed_order import compiled
+    except ImportError:
+        return {}
+    return {k: compiled.compile_stats[k] for k in ("loaded", "vm", "background", "codegen_s")}
+
+
 def run_problem(name, orders, seed, lmi_max_nx):
     """All designs of one problem (in this process); a JSON-able dict."""
     import warnings
@@ -122,7 +133,8 @@ def run_problem(name, orders, seed, lmi_max_nx):
             g, stable = _certify(plant, d.controller)
             row.update(gamma=g, gamma_design=d.gamma, stable=stable, iterations=d.iterations,
                        status=d.solver_status, chosen=d.settings.get("chosen"),
-                       from_init=bool(kw), warnings=[str(w.message) for w in caught])
+                       from_init=bool(kw), warnings=[str(w.message) for w in caught],
+                       engine=_engine_stats())
             prev = d if stable else None
         except Exception as exc:  # noqa: BLE001 -- recorded with its type
             row["time_s"] = time.perf_counter() - t0
@@ -165,12 +177,17 @@ def _worker(argv):
     print("RESULT " + json.dumps(res, default=float))
 
 
-def _spawn(name, a):
+def _spawn(name, a, engine=None):
+    """One problem in a fresh process; ``engine``: a checkout whose hinf_casadi is imported
+    instead of this one (``--baseline``)."""
+    env = None
+    if engine is not None:
+        env = {**os.environ, "PYTHONPATH": str(engine)}
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", name, "--orders",
            *map(str, a.orders), "--seed", str(a.seed), "--lmi-max-nx", str(a.lmi_max_nx)]
     t0 = time.perf_counter()
     try:
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout, env=env)
     except subprocess.TimeoutExpired as exc:
         # keep the designs that finished; the one under way is reported as a timeout
         text = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
@@ -234,6 +251,41 @@ def summarize(results, orders):
         g = r["orders"]["0"].get("gamma", math.inf)
         pub.append((r["name"], g / best[0] if math.isfinite(g) else math.inf))
     s["with_published"] = len(pub)
+    # best known static gamma: the published value, this run's and the baseline engine's
+    # certified order-0 gammas (the smallest); both engines are compared with it
+    base = [r for r in o0 if "baseline" in r]
+    if base:
+        within, within_b, known = 0, 0, {}
+        for r in base:
+            g = r["orders"]["0"].get("gamma", math.inf)
+            gb = r["baseline"].get("gamma", math.inf)
+            pubv = _best_published(r["name"])
+            best = min([g, gb] + ([pubv[0]] if pubv else []))
+            if not math.isfinite(best):
+                continue
+            known[r["name"]] = best
+            within += g <= best * (1 + TOL)
+            within_b += gb <= best * (1 + TOL)
+        tb = [r["baseline"]["time_s"] for r in base]
+        s["baseline"] = {
+            "problems": len(base), "with_best_known": len(known),
+            "within_1pct_of_best_known": within, "baseline_within_1pct_of_best_known": within_b,
+            "baseline_median_time_s": statistics.median(tb), "baseline_max_time_s": max(tb),
+            "median_time_s_same_problems": statistics.median(
+                r["orders"]["0"]["time_s"] for r in base),
+            "baseline_stabilized": sum(1 for r in base if r["baseline"].get("stable")),
+            "worse_than_baseline_by_1pct": sorted(
+                r["name"] for r in base if r["orders"]["0"].get("gamma", math.inf)
+                > r["baseline"].get("gamma", math.inf) * (1 + TOL)),
+            "better_than_baseline_by_1pct": sorted(
+                r["name"] for r in base if r["baseline"].get("gamma", math.inf)
+                > r["orders"]["0"].get("gamma", math.inf) * (1 + TOL))}
+    eng = [r["orders"]["0"].get("engine") for r in o0 if r["orders"]["0"].get("engine")]
+    if eng:
+        s["engine"] = {"problems_on_cached_library": sum(1 for e in eng if e["loaded"] > 0),
+                       "problems_with_vm_nlp": sum(1 for e in eng if e["vm"] > 0),
+                       "background_compiles_started": sum(e["background"] for e in eng),
+                       "codegen_s_total": sum(e["codegen_s"] for e in eng)}
     s["within_1pct_of_published"] = sum(1 for _, x in pub if x <= 1 + TOL)
     s["published_ratios"] = {n: x for n, x in pub}
     worse, unfinished = [], []
@@ -263,6 +315,35 @@ def summarize(results, orders):
     return s
 
 
+def _baseline_lines(doc):
+    s = doc["summary"]
+    out = []
+    e = s.get("engine")
+    if e:
+        out.append(f"* cache ({doc.get('cache', 'default')}): order-0 designs on a cached compiled "
+                   f"library: {e['problems_on_cached_library']}, with an NLP on CasADi's virtual "
+                   f"machine: {e['problems_with_vm_nlp']}; background compiles started: "
+                   f"{e['background_compiles_started']}; code generation "
+                   f"{e['codegen_s_total']:.1f} s in all (the compiles run in the background; "
+                   "their time is in no design's time but slows those running meanwhile)")
+    b = s.get("baseline")
+    if b:
+        out.append(
+            f"* baseline engine `{doc.get('baseline')}`, order 0 in the same run (each problem "
+            f"run by both, one after the other): on {b['problems']} problems median "
+            f"{b['baseline_median_time_s']:.2f} s (this engine "
+            f"{b['median_time_s_same_problems']:.2f} s), max {b['baseline_max_time_s']:.2f} s; "
+            "certified stabilizing "
+            f"{b['baseline_stabilized']}")
+        out.append(
+            f"* within 1 % of the best known static gamma (min of the published value and both "
+            f"engines' certified gammas; {b['with_best_known']} problems): this engine "
+            f"{b['within_1pct_of_best_known']}, baseline {b['baseline_within_1pct_of_best_known']}"
+            f"; this engine worse by > 1 %: {', '.join(b['worse_than_baseline_by_1pct']) or 'none'}"
+            f"; better by > 1 %: {', '.join(b['better_than_baseline_by_1pct']) or 'none'}")
+    return out
+
+
 def markdown(doc):
     s, orders = doc["summary"], doc["orders"]
     lines = [f"# COMPleib benchmark{' (--quick)' if doc['quick'] else ''}", "",
@@ -287,10 +368,12 @@ def markdown(doc):
              f"{s.get('order_k_cert_rtol', CERT_RTOL):g}), the certificates' rtol): "
              f"{s['order_k_worse_than_k_minus_1'] or 'none'}; order k not finished (timeout): "
              f"{s.get('order_k_timed_out_after_k_minus_1') or 'none'}",
+             *_baseline_lines(doc),
              "", "## Results", "",
              "| problem | nx/nu/ny | " + " | ".join(f"gamma_{k} (s, it)" for k in orders)
+             + (" | baseline gamma_0 (s, it)" if doc.get("baseline") else "")
              + " | LMI full order (level) | best published (method) | gamma_0 / published |",
-             "|---|---|" + "---|" * len(orders) + "---|---|---|"]
+             "|---|---|" + "---|" * (len(orders) + bool(doc.get("baseline"))) + "---|---|---|"]
     for r in doc["results"]:
         if "error" in r and "orders" not in r:
             lines.append(f"| {r['name']} | | {r['error'][:80]} |" + " |" * (len(orders) + 2))
@@ -307,6 +390,11 @@ def markdown(doc):
             else:
                 cells.append(f"{_fmt(row['gamma'])} ({row['time_s']:.2f}, "
                              f"{row.get('iterations', '-')})")
+        if doc.get("baseline"):
+            b = r.get("baseline", {})
+            cells.append("not run" if not b else
+                         f"{b.get('error_type', 'error')} ({b['time_s']:.1f} s)" if "error" in b
+                         else f"{_fmt(b['gamma'])} ({b['time_s']:.2f}, {b.get('iterations', '-')})")
         lm = r.get("lmi", {})
         lmc = ("skipped" if "skipped" in lm else "failed" if "error" in lm else
                f"{_fmt(lm['gamma'])} ({_fmt(lm['level'])})")
@@ -327,6 +415,17 @@ def markdown(doc):
     return "\n".join(lines) + "\n"
 
 
+def _with_baseline(res, name, a):
+    """Add the baseline engine's order-0 design of ``name`` (``--baseline``) to ``res``."""
+    if not a.baseline or "orders" not in res:
+        return res
+    b = argparse.Namespace(**{**vars(a), "orders": [0], "lmi_max_nx": 0})
+    other = _spawn(name, b, engine=a.baseline)
+    res["baseline"] = other.get("orders", {}).get("0", {"error": other.get("error", "failed"),
+                                                          "time_s": other.get("wall_s", 0.0)})
+    return res
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if "--worker" in argv:
@@ -340,6 +439,9 @@ def main(argv=None):
                     help="per problem (all its orders and the LMI), s")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--lmi-max-nx", type=int, default=20)
+    ap.add_argument("--baseline", default=None, metavar="DIR",
+                    help="a checkout of another engine (e.g. the frozen old one): its order-0 "
+                         "design of each problem runs right after this engine's, same settings")
     ap.add_argument("--stem", default=None, help="output file stem (default compleib[_quick])")
     add_out_arguments(ap)
     a = ap.parse_args(argv)
@@ -351,7 +453,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     with ThreadPoolExecutor(max(1, a.jobs)) as ex:
         results = []
-        for r in ex.map(lambda n: _spawn(n, a), names):
+        for r in ex.map(lambda n: _with_baseline(_spawn(n, a), n, a), names):
             results.append(r)
             o0 = r.get("orders", {}).get("0", {})
             print(f"{r['name']:8s} " + ("; ".join(
@@ -366,6 +468,7 @@ def main(argv=None):
                       f"{platform.python_version()}",
            "load_start": load0, "load_end": " ".join(f"{x:.2f}" for x in os.getloadavg()),
            "total_wall_s": time.perf_counter() - t0, "data_sha256": cd.SHA256,
+           "baseline": a.baseline, "cache": os.environ.get("HINF_CASADI_CACHE", "default"),
            "published": {k: [list(v) for v in vals] for k, vals in PUBLISHED.items()},
            "results": results}
     doc["summary"] = summarize(results, a.orders)

@@ -18,7 +18,12 @@ from _designs import compleib_data
 
 import hinf_casadi as hc
 from hinf_casadi.plant import GeneralizedPlant
-from hinf_casadi.synthesis.fixed_order.nonsmooth import LoopNorm, bfgs_static
+from hinf_casadi.synthesis.fixed_order.nonsmooth import (
+    LoopAbscissa,
+    LoopNorm,
+    bfgs_static,
+    stabilize_static,
+)
 from hinf_casadi.synthesis.fixed_order.search import fixed_order_synthesis
 from hinf_casadi.synthesis.fixed_order.solve import NONSMOOTH_STATUS
 
@@ -177,3 +182,59 @@ def test_a_wrong_full_order_bound_is_dropped_not_trusted(monkeypatch):
     assert hc.hinf_norm(plant.closed_loop(d.controller), rtol=1e-9)[0] == \
         pytest.approx(d.gamma, rel=1e-6)
     assert d.gamma <= ref.gamma * (1 + 1e-2)
+
+
+def _plant_from(A, B2, C2, D22=None):
+    """A generalized plant with one performance channel around the loop (A, B2, C2, D22)."""
+    A, B2, C2 = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B2, C2))
+    n, nu, ny = A.shape[0], B2.shape[1], C2.shape[0]
+    D22 = np.zeros((ny, nu)) if D22 is None else np.asarray(D22, dtype=float)
+    B = np.hstack([np.ones((n, 1)), B2])
+    C = np.vstack([np.ones((1, n)), C2])
+    D = np.zeros((1 + ny, 1 + nu))
+    D[0, 1:] = 1.0
+    D[1:, 1:] = D22
+    D[1:, 0] = 1.0
+    return GeneralizedPlant(ct.ss(A, B, C, D), nmeas=ny, ncon=nu, name="loop")
+
+
+def test_spectral_abscissa_gradient_matches_central_differences():
+    """LoopAbscissa's gradient (simple eigenvalue, D22 != 0) against central differences."""
+    rng = np.random.default_rng(11)
+    n, nu, ny = 5, 2, 3
+    plant = _plant_from(rng.standard_normal((n, n)) + 0.5 * np.eye(n),
+                        rng.standard_normal((n, nu)), rng.standard_normal((ny, n)),
+                        0.3 * rng.standard_normal((ny, nu)))
+    f = LoopAbscissa(_norm(plant), margin=0.0)
+    for _ in range(3):
+        k = 0.1 * rng.standard_normal(nu * ny)
+        a, g = f(k)
+        loops = _norm(plant).loops(k.reshape(nu, ny))
+        assert a == pytest.approx(np.linalg.eigvals(loops[0]).real.max(), rel=1e-12)
+        h = 1e-6
+        fd = np.array([(f(k + h * e)[0] - f(k - h * e)[0]) / (2 * h) for e in np.eye(k.size)])
+        np.testing.assert_allclose(g, fd, rtol=0, atol=1e-6 * max(1.0, np.abs(g).max()))
+
+
+def test_stabilize_static_finds_a_stabilizing_gain_or_says_none():
+    """From an unstable K0 = 0: a gain whose loop is strictly stable (exact eigenvalues);
+    None for a loop no static gain stabilizes (y = x1 of x'' = x + u: poles +-sqrt(1 + K))."""
+    # G22 = 1/(s - 1) and a stable mode: stable for K < -1
+    plant = _plant_from(np.diag([1.0, -2.0]), [[1.0], [1.0]], [[1.0, 0.0]])
+    norm = _norm(plant)
+    assert not math.isfinite(norm(np.zeros(1))[0])          # K0 = 0: unstable loop
+    K = stabilize_static(norm, np.zeros((1, 1)))
+    assert K is not None and K.shape == (1, 1)
+    assert np.linalg.eigvals(norm.loops(K)[0]).real.max() < 0
+    assert math.isfinite(norm(K.ravel())[0])
+    # a MIMO loop, unstable at K0 = 0 (seeded), state feedback through C2 = I
+    rng = np.random.default_rng(5)
+    A = rng.standard_normal((4, 4)) + 1.0 * np.eye(4)
+    plant = _plant_from(A, rng.standard_normal((4, 2)), np.eye(4))
+    norm = _norm(plant)
+    assert np.linalg.eigvals(A).real.max() > 0
+    K = stabilize_static(norm, np.zeros((2, 4)))
+    assert K is not None and np.linalg.eigvals(norm.loops(K)[0]).real.max() < 0
+    # not stabilizable by a static output gain: None, never an unstable gain
+    plant = _plant_from([[0.0, 1.0], [1.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]])
+    assert stabilize_static(_norm(plant), np.zeros((1, 1))) is None

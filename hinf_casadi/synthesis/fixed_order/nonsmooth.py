@@ -34,7 +34,9 @@ Only static gains (order 0): for k > 0 the engine starts from the order k - 1
 design (``init``), so a better static gain lifts every order. The search runs
 it after IPOPT (polish), or instead of IPOPT (``nonsmooth="only"``, and by
 default for gains of more than ``search.NONSMOOTH_ONLY_GAINS`` entries, where
-IPOPT's exact Hessian is too costly per iteration).
+IPOPT's exact Hessian is too costly per iteration). There, a start whose loop is
+unstable is first stabilized by BFGS on the closed loop's spectral abscissa
+(:func:`stabilize_static`, HIFOO's first phase), so no NLP is built or compiled.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopNorm", "NonsmoothResult", "bfgs_static"]
+__all__ = ["LoopNorm", "LoopAbscissa", "NonsmoothResult", "bfgs_static", "stabilize_static"]
 
 #: line-search constants (sufficient decrease, weak curvature) of Lewis and Overton
 C1, C2 = 1e-4, 0.9
@@ -286,3 +288,65 @@ def bfgs_static(norm: LoopNorm, K0: np.ndarray, max_iter: int = 200,
             break
     return NonsmoothResult(x.reshape(norm.nu, norm.ny), float(fx), it,
                            norm.evaluations - ev0, reason)
+
+
+class LoopAbscissa:
+    """f(K) = alpha(K) + margin and its gradient, alpha the closed loop's spectral abscissa.
+
+    The first phase of HIFOO (Burke, Henrion, Lewis, Overton 2006) for a static gain
+    whose loop is unstable: BFGS on max Re p over the closed-loop poles p, from the
+    closed-loop maps of :class:`LoopNorm` (``norm``). With u = W (K y0 + du),
+    W = (I - K D22)^-1 and Y = I + D22 W K, a perturbation E of K changes the loop
+    matrix by B2 W E Y C2, so a simple eigenvalue l with right and left vectors v, w
+    moves by a^T E b with a = (B2 W)^T conj(w) / (w^H v), b = Y C2 v: the gradient of
+    Re l is Re(a b^T). ``margin`` (> 0) makes BFGS's stop "f at most 1e-6 f(K0)" a
+    stable point (alpha <= -margin + 1e-6 f(K0)).
+    """
+
+    def __init__(self, norm: LoopNorm, margin: float):
+        self.norm = norm
+        self.margin = float(margin)
+        self.nu, self.ny = norm.nu, norm.ny
+        self.evaluations = 0
+
+    def __call__(self, k_vec):
+        self.evaluations += 1
+        K = np.asarray(k_vec, dtype=float).reshape(self.nu, self.ny)
+        loops = self.norm.loops(K)
+        if loops is None or not np.all(np.isfinite(loops[0])):
+            return math.inf, None
+        A, (_Bw, Bu), (_Cz, Cy), _D = loops
+        try:
+            lam, V = np.linalg.eig(A)
+            i = int(np.argmax(lam.real))
+            wl = np.linalg.solve(V.conj().T, np.eye(A.shape[0])[:, i])   # left vector
+        except np.linalg.LinAlgError:
+            return math.inf, None
+        den = wl.conj() @ V[:, i]
+        if not (np.all(np.isfinite(lam)) and abs(den) > 1e-300):
+            return math.inf, None
+        a = (wl.conj() @ Bu) / den
+        b = Cy @ V[:, i]
+        return float(lam[i].real) + self.margin, (a[:, None] * b[None, :]).real.ravel()
+
+
+def stabilize_static(norm: LoopNorm, K0: np.ndarray, max_iter: int = 200):
+    """A stabilizing static gain near ``K0`` by BFGS on the spectral abscissa, or ``None``.
+
+    The margin asked of the poles is 1e-3 times the largest open-loop pole magnitude
+    (at least 1e-6), i.e. a strictly stable start for BFGS on the norm.
+    """
+    A = norm.blocks[0]
+    if norm.n == 0:
+        return np.asarray(K0, dtype=float)
+    scale = max(float(np.abs(np.linalg.eigvals(A)).max()), 1e-3)
+    f = LoopAbscissa(norm, 1e-3 * scale)
+    r = bfgs_static(f, K0, max_iter=max_iter)
+    K = r.K
+    loops = norm.loops(K)
+    if loops is None or not np.all(np.isfinite(loops[0])):
+        return None
+    poles = np.linalg.eigvals(loops[0])
+    if poles.real.max() >= -1e-9 * max(1.0, float(np.abs(poles).max())):
+        return None
+    return K

@@ -114,10 +114,11 @@ class FixedOrderOptions:
         polish the best IPOPT points by BFGS on the true closed-loop norm
         (:mod:`.nonsmooth`); a polished point replaces its start only when its
         certified gamma is lower. ``"only"``: skip IPOPT and run BFGS from the
-        best stable starts (HIFOO's method; IPOPT still runs when no start is
-        stable, to stabilize). The default switches to ``"only"`` for gains
-        with more than :data:`NONSMOOTH_ONLY_GAINS` entries. ``False``: IPOPT
-        alone.
+        best stable starts (HIFOO's method); when no start is stable, BFGS on
+        the closed loop's spectral abscissa first stabilizes the first starts
+        (HIFOO's first phase), and IPOPT runs only when that fails too. The
+        default switches to ``"only"`` for gains with more than
+        :data:`NONSMOOTH_ONLY_GAINS` entries. ``False``: IPOPT alone.
     chain : bool
         Monotone in the order by construction (default True): a design of order
         k > 0 first obtains the design of order k - 1 with the same seed, options
@@ -982,11 +983,17 @@ POLISH_POINTS = 2
 #: BFGS iterations from a converged IPOPT point, and from any other point (a failed IPOPT
 #: point or a start: BFGS alone must converge it; COMPleib TF1 needs 578)
 POLISH_ITERS, BFGS_ITERS = 200, 1000
-#: static gains with more entries than this skip IPOPT (``nonsmooth="only"``): its exact
-#: Hessian costs O(samples (nu ny)^2 (nz + nw)) per iteration (COMPleib, 2026-12-18: HE4,
-#: 24 entries, 14 ms per IPOPT iteration; IH, 110 entries, about 0.35 s, and 240-iteration
-#: failures from every start), while BFGS's iteration is O(n^3) (IH: 21 ms)
-NONSMOOTH_ONLY_GAINS = 64
+#: static gains with more entries than this skip IPOPT (``nonsmooth="only"``): the exact
+#: Hessian of the compiled NLP is CasADi's forward-over-adjoint sweep of every sample's
+#: rows in nu ny directions, so its cost and its generated code grow like (nu ny)^2
+#: (COMPleib AC9, 20 entries, 2026-12-22: 250 ms per Hessian on CasADi's virtual
+#: machine, 315 s for the design with a cold cache, and a C file gcc needed more than
+#: 13 min and 2 GB to compile; AC1, 9 entries: 2.5 MB of C, 20 ms per iteration on the
+#: virtual machine), while a BFGS iteration on the true norm costs O(n^3) and needs no
+#: compiled code (AC9: 8.8 s, gamma 0.5 % above IPOPT's; HE3: 12 s and 2.7 % below).
+#: At most 9 entries (AC1, AC2: IPOPT finds basins BFGS from the starts misses, AC1
+#: 1.7e-6 against 0.015) the IPOPT search and its polish run as before
+NONSMOOTH_ONLY_GAINS = 9
 
 
 def _nonsmooth_mode(prob: Problem) -> str:
@@ -1087,19 +1094,27 @@ def _bfgs_from_starts(prob: Problem, starts: list) -> list:
 
     Empty when no start is stable (the caller then runs IPOPT, which stabilizes).
     """
-    from .nonsmooth import LoopNorm
+    from .nonsmooth import LoopNorm, stabilize_static
 
-    picked = _distinct([s for s in starts if s.stable and math.isfinite(s.gamma)],
-                       POLISH_POINTS)
-    if not picked:
-        prob.note("no stable start for BFGS alone (nonsmooth='only'): IPOPT was run to "
-                  "stabilize")
-        return []
     norm = LoopNorm(prob.scaled.blocks())
+    picked = [(s.label, s.gamma, realization(s.st, s.theta, s.omegas, s.betas)[3])
+              for s in _distinct([s for s in starts if s.stable and math.isfinite(s.gamma)],
+                                 POLISH_POINTS)]
+    if not picked:
+        # no stable start: HIFOO's first phase, BFGS on the spectral abscissa from the
+        # first starts (the search's order: the best full-order truncations first)
+        for s in starts[:POLISH_POINTS]:
+            K = stabilize_static(norm, realization(s.st, s.theta, s.omegas, s.betas)[3])
+            if K is not None:
+                picked.append((f"{s.label} (stabilized: BFGS on the spectral abscissa)",
+                               math.inf, K))
+    if not picked:
+        prob.note("no stable start for BFGS alone (nonsmooth='only'), and BFGS on the "
+                  "spectral abscissa stabilized none: IPOPT was run to stabilize")
+        return []
     out = []
-    for s in picked:
-        Dk = realization(s.st, s.theta, s.omegas, s.betas)[3]
-        cand = _bfgs_candidate(prob, norm, Dk, s.label, s.gamma, False)
+    for label, gamma, Dk in picked:
+        cand = _bfgs_candidate(prob, norm, Dk, label, gamma, False)
         if cand is not None:
             out.append(cand)
     return out
