@@ -226,7 +226,7 @@ def _fmt(g):
     return f"{g:.5g}"
 
 
-def summarize(results, orders):
+def summarize(results, orders, reference=None):
     """Counts, medians and checks of the goals (see the module docstring)."""
     s = {"problems": len(results)}
     o0 = [r for r in results if "0" in r.get("orders", {})]
@@ -242,7 +242,9 @@ def summarize(results, orders):
     all_t = [(r["name"], k, row["time_s"]) for r in results
              for k, row in r.get("orders", {}).items()]
     s["designs_over_30s"] = [(n, k, round(t, 1)) for n, k, t in all_t if t > 30]
-    s["timeouts"] = [r["name"] for r in results if "timeout" in r.get("error", "")]
+    s["timeouts"] = [r["name"] for r in results if "timeout" in r.get("error", "")
+                     or any(row.get("error_type") == "timeout"
+                            for row in r.get("orders", {}).values())]
     pub = []
     for r in o0:
         best = _best_published(r["name"])
@@ -253,6 +255,12 @@ def summarize(results, orders):
     s["with_published"] = len(pub)
     # best known static gamma: the published value, this run's and the baseline engine's
     # certified order-0 gammas (the smallest); both engines are compared with it
+    # a reference run (--reference): its certified order-0 gammas as the baseline (no times)
+    ref = reference or {}
+    for r in o0:
+        if "baseline" not in r and r["name"] in ref:
+            r["baseline"] = {"gamma": ref[r["name"]]["gamma"], "stable": ref[r["name"]]["stable"],
+                             "time_s": ref[r["name"]]["time_s"], "from_reference": True}
     base = [r for r in o0 if "baseline" in r]
     if base:
         within, within_b, known = 0, 0, {}
@@ -268,6 +276,8 @@ def summarize(results, orders):
             within_b += gb <= best * (1 + TOL)
         tb = [r["baseline"]["time_s"] for r in base]
         s["baseline"] = {
+            "kind": "reference" if any(r["baseline"].get("from_reference") for r in base)
+            else "same run",
             "problems": len(base), "with_best_known": len(known),
             "within_1pct_of_best_known": within, "baseline_within_1pct_of_best_known": within_b,
             "baseline_median_time_s": statistics.median(tb), "baseline_max_time_s": max(tb),
@@ -328,9 +338,11 @@ def _baseline_lines(doc):
                    "their time is in no design's time but slows those running meanwhile)")
     b = s.get("baseline")
     if b:
+        how = ("its times are that run's, on another day and load: not comparable"
+               if b.get("kind") == "reference" else
+               "order 0 in the same run, each problem run by both, one after the other")
         out.append(
-            f"* baseline engine `{doc.get('baseline')}`, order 0 in the same run (each problem "
-            f"run by both, one after the other): on {b['problems']} problems median "
+            f"* baseline `{doc.get('baseline')}` ({how}): on {b['problems']} problems median "
             f"{b['baseline_median_time_s']:.2f} s (this engine "
             f"{b['median_time_s_same_problems']:.2f} s), max {b['baseline_max_time_s']:.2f} s; "
             "certified stabilizing "
@@ -442,6 +454,10 @@ def main(argv=None):
     ap.add_argument("--baseline", default=None, metavar="DIR",
                     help="a checkout of another engine (e.g. the frozen old one): its order-0 "
                          "design of each problem runs right after this engine's, same settings")
+    ap.add_argument("--reference", default=None, metavar="JSON",
+                    help="an earlier results file of the same data: its certified order-0 "
+                         "gammas join the best known values and are compared (its times are "
+                         "another run's)")
     ap.add_argument("--stem", default=None, help="output file stem (default compleib[_quick])")
     add_out_arguments(ap)
     a = ap.parse_args(argv)
@@ -471,7 +487,23 @@ def main(argv=None):
            "baseline": a.baseline, "cache": os.environ.get("HINF_CASADI_CACHE", "default"),
            "published": {k: [list(v) for v in vals] for k, vals in PUBLISHED.items()},
            "results": results}
-    doc["summary"] = summarize(results, a.orders)
+    reference = None
+    if a.reference:
+        rd = json.loads(Path(a.reference).read_text())
+        if rd.get("data_sha256") != cd.SHA256:
+            raise SystemExit(f"--reference {a.reference}: other COMPleib data")
+        reference = {}
+        for r in rd["results"]:
+            row = r.get("orders", {}).get("0")
+            if row is not None:
+                g = row.get("gamma")
+                g = math.inf if g in (None, "inf") else float(g)
+                reference[r["name"]] = {"gamma": g, "stable": bool(row.get("stable")),
+                                        "time_s": float(row.get("time_s", math.nan))}
+        doc["baseline"] = f"reference run {a.reference} ({rd.get('date')}, " \
+                          f"{rd.get('command')})"
+        doc["reference"] = reference
+    doc["summary"] = summarize(results, a.orders, reference)
     stem = a.stem or ("compleib_quick" if a.quick else "compleib")
     results_dir = out_dir(a)
 
