@@ -91,3 +91,37 @@ def test_cache_key_is_the_structure_and_one_process_compiles(monkeypatch, tmp_pa
     assert not compiled._take_lock(target)      # another process holds it: no second compile
     compiled._lock_path(target).unlink()
     assert compiled._take_lock(target)
+
+
+@pytest.mark.skipif(compiled.shutil.which("flock") is None, reason="flock(1) not installed")
+def test_background_compiles_take_turns_and_skip_a_built_library(tmp_path):
+    """Two processes' compiles of one structure: the compiler runs once, and never twice at
+    the same time (the machine-wide slot), whoever starts first."""
+    import subprocess
+    import time
+
+    log = tmp_path / "log"
+    fake_cc = tmp_path / "fake_cc"
+    # records its start and end, takes 0.3 s, writes the -o file
+    fake_cc.write_text("#!/bin/sh\n"
+                       f"echo start >> {log}\n"
+                       "sleep 0.3\n"
+                       "while [ $# -gt 0 ]; do if [ \"$1\" = -o ]; then touch \"$2\"; fi; "
+                       "shift; done\n"
+                       f"echo end >> {log}\n")
+    fake_cc.chmod(0o755)
+    target = tmp_path / "lib.so"
+    other = tmp_path / "other.so"
+    procs = []
+    for tgt in (target, target, other):
+        src_dir = tmp_path / f"gen-{len(procs)}"
+        src_dir.mkdir()
+        src = src_dir / "x.c"
+        src.write_text("int x;\n")
+        procs.append(subprocess.Popen(compiled._compile_command(str(fake_cc), src, tgt)))
+        time.sleep(0.05)
+    assert [p.wait(timeout=30) for p in procs] == [0, 0, 0]
+    assert target.exists() and other.exists()
+    lines = log.read_text().split()
+    # target once (the second found it built), other once, strictly one after the other
+    assert lines == ["start", "end", "start", "end"]

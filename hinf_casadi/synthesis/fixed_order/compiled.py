@@ -20,7 +20,8 @@ When to compile (``$HINF_CASADI_JIT``):
 
 * ``auto`` (default): a cached library is loaded; otherwise the solver starts on
   CasADi's virtual machine at once and the library is compiled in a background
-  process (one at a time). The engine switches to the library between two IPOPT
+  process (one at a time on the machine: processes sharing the cache take turns
+  through ``flock`` on :data:`COMPILE_SLOT`). The engine switches to the library between two IPOPT
   solves as soon as it exists. The generated code evaluates the same operations
   in the same order as the virtual machine, so the results do not depend on which
   one ran (checked bit for bit on the paper's plant).
@@ -55,6 +56,9 @@ __all__ = ["compiled_nlpsol", "CompiledSolvers", "cache_dir", "compiler", "jit_m
 #: and -O0 2.5x faster for 2x slower functions (paper's plant, order 4: 4.7 / 10.7 /
 #: 16.5 s; IPOPT's own work dominates a solve either way)
 COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
+#: lock file (in the cache folder) that lets one compile run at a time on the machine
+#: (``flock``; without it, one at a time per process)
+COMPILE_SLOT = ".compile-slot"
 #: bumped whenever the code generation changes in a way the source hash cannot see
 ENGINE_TAG = "fixed-order-nlp-3"
 #: what this process compiled, loaded or ran on the virtual machine (for benchmarks)
@@ -181,9 +185,15 @@ def _compile_command(cc: str, src: Path, target: Path) -> list:
     nice = ["nice", "-n", "10"] if shutil.which("nice") else []
     cmd = " ".join(shlex.quote(str(a)) for a in (*nice, cc, *COMPILE_FLAGS, src, "-o", part,
                                                   "-lm"))
-    return ["sh", "-c", f"{cmd} && mv -f {shlex.quote(str(part))} {shlex.quote(str(target))}; "
-            f"rc=$?; rm -rf {shlex.quote(str(src.parent))}; "
-            f"rm -f {shlex.quote(str(part))} {shlex.quote(str(_lock_path(target)))}; exit $rc"]
+    q = shlex.quote
+    build = f"[ -e {q(str(target))} ] || {{ {cmd} && mv -f {q(str(part))} {q(str(target))}; }}"
+    flock = shutil.which("flock")
+    if flock:
+        # one compile at a time on the machine (all processes sharing this cache): a
+        # waiting compile holds no compiler and skips a library another one has built
+        build = f"{q(flock)} {q(str(target.parent / COMPILE_SLOT))} sh -c {q(build)}"
+    return ["sh", "-c", f"{build}; rc=$?; rm -rf {q(str(src.parent))}; "
+            f"rm -f {q(str(part))} {q(str(_lock_path(target)))}; exit $rc"]
 
 
 def _start_next() -> None:
