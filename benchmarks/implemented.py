@@ -21,12 +21,15 @@ For continuous time and DSPs at 10, 20 and 40 kHz (one sample of delay, ZOH, a
   do; the count among those that do not is reported.
 
 Writes ``implemented.json`` and ``implemented.md`` to ``--out`` (default ./bench_out;
-``--update-results`` for the committed benchmarks/results). ``--quick``: 10 kHz and
+``--update-results`` for the committed benchmarks/results). ``--start limit
+[--pole-search N]`` starts each design from the cell's damping limit
+(``lim.reduced_controller(k, pole_search=N)``) instead of the order before. ``--quick``: 10 kHz and
 continuous, floors 0 and 50, orders 2 and 6, 50 structures per family; ``--rates``,
 ``--floors``, ``--orders`` choose a part of the grid::
 
     python benchmarks/implemented.py [--quick] [--structures 200] [--seed 0]
                                      [--rates c,10,20,40] [--floors 0,10,50] [--orders 2,4,6]
+                                     [--start chain|limit] [--pole-search N]
 """
 
 from __future__ import annotations
@@ -150,6 +153,9 @@ def run(args):
                 try:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore")
+                        if args.start == "limit":
+                            # the limit's reduced controller (a pole fit of its K_d, LP refit)
+                            init = lim.reduced_controller(k, pole_search=args.pole_search)
                         d = hc.synthesize(plant, order=k, objective=hc.AddedDamping(BAND),
                                           constraints=[req], dsp=chain, init=init)
                 except hc.SynthesisError as exc:
@@ -220,6 +226,11 @@ def main(argv=None) -> int:
     ap.add_argument("--floors", help="floors in N s/m (e.g. 0,10,50)")
     ap.add_argument("--orders", help="design orders (e.g. 2,4,6)")
     ap.add_argument("--stem", help="output file stem (default implemented[_quick])")
+    ap.add_argument("--start", choices=("chain", "limit"), default="chain",
+                    help="chain: order k starts from the order before (init=); limit: from "
+                         "the cell's damping limit, lim.reduced_controller(k)")
+    ap.add_argument("--pole-search", type=int, default=0,
+                    help="with --start limit: LP evaluations of the pole search (default 0)")
     add_out_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick and args.structures == 200:
@@ -229,6 +240,7 @@ def main(argv=None) -> int:
     rows = run(args)
     doc = {"benchmark": "implemented", "version": hc.__version__, "seed": args.seed,
            "structures_per_family": args.structures, "quick": args.quick,
+           "start": args.start, "pole_search": args.pole_search,
            "machine": f"{platform.machine()}, {os.cpu_count()} cores, load "
                       + " ".join(f"{x:.2f}" for x in os.getloadavg()),
            "total_seconds": time.perf_counter() - t0, "cells": rows}
