@@ -27,25 +27,15 @@ FLOOR, ABOVE = 50.0, 1000.0
 
 
 @pytest.fixture(scope="module")
-def act():
-    return hc.ProofMassActuator.paper()
-
-
-@pytest.fixture(scope="module")
-def unc(act):
-    return hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-
-
-@pytest.fixture(scope="module")
 def chain():
     return hc.Sampled(10e3, delay_samples=1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))
 
 
 @pytest.fixture(scope="module")
-def lim_d(act, unc, chain):
+def lim_d(actuator, uncertainty, chain):
     basis = LimitBasis(n_sections=6, n_taps=4, points_per_decade=25, n_images=6)
-    return hc.damping_limit(act, unc, BAND, dsp=chain, structure_damping_ns_per_m=FLOOR,
-                            above_hz=ABOVE, basis=basis)
+    return hc.damping_limit(actuator, uncertainty, BAND, dsp=chain,
+                            structure_damping_ns_per_m=FLOOR, above_hz=ABOVE, basis=basis)
 
 
 def _random_discrete(seed, n, dt):
@@ -106,7 +96,7 @@ def test_discrete_pole_basis_realizes_its_response(chain):
 
 
 @pytest.mark.parametrize("order", [2, 4])
-def test_reduced_sampled_start_meets_the_floor(lim_d, act, unc, chain, order):
+def test_reduced_sampled_start_meets_the_floor(lim_d, actuator, uncertainty, chain, order):
     red = lim_d.reduced_limit(order)
     Kd = red.controller
     assert Kd.isdtime() and Kd.nstates <= order
@@ -120,10 +110,10 @@ def test_reduced_sampled_start_meets_the_floor(lim_d, act, unc, chain, order):
     assert np.max(np.abs(back - ref) / np.abs(ref)) <= 1e-9
     # the Passivity re-check of a design for the chain (dense grid to 10 fs, refined
     # minima, exact box minimum per frequency) accepts the start: beta*_s >= 1
-    beta, _ = im.floor_margin(K0, act, unc, chain, FLOOR, ABOVE)
+    beta, _ = im.floor_margin(K0, actuator, uncertainty, chain, FLOOR, ABOVE)
     assert beta >= 1.0
     # the in-band value the design's re-check sees is the reduction's
-    band = im.band_minima(K0, act, unc, BAND, chain)[0][1]
+    band = im.band_minima(K0, actuator, uncertainty, BAND, chain)[0][1]
     assert band == pytest.approx(red.ns_per_m, rel=2e-3)
     assert band > 0.0
     # a reduction cannot beat the limit it comes from by more than grid effects
