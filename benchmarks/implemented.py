@@ -170,14 +170,18 @@ def run(args):
                         impl = None
                         beta = hc.passivity(d).margin
                         dmax = float(continuous_deficit(d, act, unc).max())
+                        crit, dfund = math.nan, dmax
                     else:
                         impl = hc.implement(d, simulate=False, structure_damping_ns_per_m=floor,
                                             floor_above_hz=above)
                         beta = impl.passivity.margin
                         dmax = impl.passivity.max_deficit_ns_per_m()
+                        crit = impl.passivity.critical_frequency_hz
+                        dfund = float(np.max(impl.passivity.fundamental_deficit_ns_per_m))
                 row = {"order": k, "added_damping_ns_per_m": value,
                        "fraction_of_limit": value / lim.ns_per_m if lim.ns_per_m > 0 else math.nan,
-                       "beta_s": beta, "max_deficit_ns_per_m": dmax, "seconds": t_d}
+                       "beta_s": beta, "max_deficit_ns_per_m": dmax, "critical_hz": crit,
+                       "max_fundamental_deficit_ns_per_m": dfund, "seconds": t_d}
                 cell["designs"].append(row)
                 if best is None or value > best[0]:
                     best = (value, d, impl, k)
@@ -191,21 +195,32 @@ def run(args):
     return rows
 
 
+def _hz(x):
+    return "-" if x is None or not math.isfinite(x) else f"{x:.0f}"
+
+
+def _num(x):
+    return "-" if x is None or not math.isfinite(x) else f"{x:.1f}"
+
+
 def markdown(rows):
     lines = ["| DSP | floor above 1 kHz [N s/m] | limit [N s/m] | order | in band [N s/m] | "
-             "% of limit | beta*_s | max deficit [N s/m] | time [s] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "% of limit | beta*_s | max deficit [N s/m] | at [Hz] | fundamental only [N s/m] | "
+             "time [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in rows:
         dsp = "continuous" if c["fs_hz"] is None else f"{c['fs_hz'] / 1e3:g} kHz"
         for r in c["designs"]:
             if "error" in r:
                 lines.append(f"| {dsp} | {c['floor_ns_per_m']:g} | {c['limit_ns_per_m']:.1f} | "
-                             f"{r['order']} | failed | | | | |")
+                             f"{r['order']} | failed | | | | | | |")
                 continue
             lines.append(f"| {dsp} | {c['floor_ns_per_m']:g} | {c['limit_ns_per_m']:.1f} | "
                          f"{r['order']} | {r['added_damping_ns_per_m']:.1f} | "
                          f"{100 * r['fraction_of_limit']:.0f} | {r['beta_s']:.3f} | "
-                         f"{r['max_deficit_ns_per_m']:.1f} | {r['seconds']:.1f} |")
+                         f"{r['max_deficit_ns_per_m']:.1f} | {_hz(r.get('critical_hz'))} | "
+                         f"{_num(r.get('max_fundamental_deficit_ns_per_m'))} | "
+                         f"{r['seconds']:.1f} |")
     lines += ["", "| DSP | floor | MC order | family | meet d(f): n (unstable) | "
               "do not: n (unstable) |", "|---|---|---|---|---|---|"]
     for c in rows:
