@@ -36,13 +36,14 @@ Two starts (``--starts engine,limit``):
   also reports the start's own rechecked value. ``--pole-search N`` adds N LP
   evaluations of a Nelder-Mead search over the start's poles.
 
-Measured 2026-12-22 (load average 15-20 on 2 cores, so times are several x inflated):
-the committed table (``--starts limit --no-warmup``, pole search 0). With
-``reduced_limit(6, pole_search=300)`` on the same limits' controllers: 60.27 N s/m at
-10 kHz (start 130 s + synthesize 360 s, which returns the start) and 136.8 at 20 kHz
-(103 s + 81 s), both stable, deficit 0.000 below 1 kHz and 49.99 above on this
-benchmark's independent check. The engine's own starts (earlier table): 15.0 / 18.7 /
-19.4 at 10 kHz and 35.5 at 20 kHz.
+Measured 2026-12-22: the committed ``dsp_design.md`` (``--starts limit --no-warmup``, pole
+search 0, load average 15-20, before the limit's LP moved to orthonormal coordinates), and
+``dsp_design_pole_search.md`` (``--orders 6 --starts limit --pole-search 300 --no-warmup`` on
+the final code, load 1-4): 59.90 N s/m at 10 kHz (limit 71.43) and 139.47 at 20 kHz (limit
+178.9), both stable, deficit 0.000 below 1 kHz and 49.99 above on this benchmark's
+independent check of the fundamental. The engine's own starts (earlier table): 15.0 / 18.7 /
+19.4 at 10 kHz and 35.5 at 20 kHz. The certified deficit with the alias terms is not in this
+benchmark: ``benchmarks/implemented.py --start limit`` reports it (214 N s/m at 10 kHz).
 
 Timing: one untimed warm-up design per order (it compiles the NLP of that structure
 into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,
