@@ -38,3 +38,17 @@ def plant1(actuator, vs):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(scope="session")
+def chain():
+    """10 kHz, one sample of delay, Butterworth(4) at 2.5 kHz after the DAC."""
+    return hc.Sampled(10e3, delay_samples=1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))
+
+
+@pytest.fixture(scope="session")
+def lim_d(actuator, uncertainty, chain):
+    """A coarse sampled damping limit: floor 50 N s/m above 1 kHz, 16 basis functions."""
+    basis = hc.synthesis.LimitBasis(n_sections=6, n_taps=4, points_per_decade=25, n_images=6)
+    return hc.damping_limit(actuator, uncertainty, (100.0, 1000.0), dsp=chain,
+                            structure_damping_ns_per_m=50.0, above_hz=1000.0, basis=basis)

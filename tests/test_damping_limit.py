@@ -37,18 +37,6 @@ def lim(act, unc):
     return hc.damping_limit(act, unc, BAND, basis=COARSE)
 
 
-@pytest.fixture(scope="module")
-def chain():
-    return hc.Sampled(10e3, delay_samples=1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))
-
-
-@pytest.fixture(scope="module")
-def lim_d(act, unc, chain):
-    basis = LimitBasis(n_sections=6, n_taps=4, points_per_decade=25, n_images=6)
-    return hc.damping_limit(act, unc, BAND, dsp=chain, structure_damping_ns_per_m=50.0,
-                            above_hz=1000.0, basis=basis)
-
-
 def _re_za(act, unc, kj, f, dk, dc):
     """Re Z_a from eqs (1)-(2) at a box point, written out independently of the package."""
     s = 2j * np.pi * f

@@ -26,18 +26,6 @@ BAND = (100.0, 1000.0)
 FLOOR, ABOVE = 50.0, 1000.0
 
 
-@pytest.fixture(scope="module")
-def chain():
-    return hc.Sampled(10e3, delay_samples=1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))
-
-
-@pytest.fixture(scope="module")
-def lim_d(actuator, uncertainty, chain):
-    basis = LimitBasis(n_sections=6, n_taps=4, points_per_decade=25, n_images=6)
-    return hc.damping_limit(actuator, uncertainty, BAND, dsp=chain,
-                            structure_damping_ns_per_m=FLOOR, above_hz=ABOVE, basis=basis)
-
-
 def _random_discrete(seed, n, dt):
     """A stable discrete SISO system with poles of radius 0.2-0.95 (a real negative one)."""
     rng = np.random.default_rng(seed)
