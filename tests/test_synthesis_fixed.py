@@ -402,3 +402,22 @@ def test_a_search_without_starts_raises_synthesis_error():
 
     with pytest.raises(hc.SynthesisError, match="no start for the order-3 search"):
         search._plan(_Prob(), [], None)
+
+
+def test_sigma_max_is_infinite_where_the_loop_response_is_not_finite():
+    """A start whose closed loop has a pole on the grid (T not finite there) scores inf at
+    that frequency instead of stopping the search (COMPleib NN13, order 2: LinAlgError)."""
+    from hinf_casadi.synthesis.fixed_order.freq import PlantFreq
+
+    rng = np.random.default_rng(3)
+    T = rng.standard_normal((4, 3, 2)) + 1j * rng.standard_normal((4, 3, 2))
+    ref = np.linalg.svd(T, compute_uv=False)[:, 0]
+    T[1, 0, 1] = np.nan
+    T[2, 2, 0] = np.inf
+    got = PlantFreq.sigma_max(T)
+    np.testing.assert_allclose(got[[0, 3]], ref[[0, 3]], rtol=1e-12)
+    assert np.all(np.isinf(got[[1, 2]]))
+    siso = T[:, :1, :1].copy()
+    siso[0, 0, 0] = np.nan
+    got1 = PlantFreq.sigma_max(siso)
+    assert np.isinf(got1[0]) and np.allclose(got1[1:], np.abs(siso[1:, 0, 0]), rtol=1e-12)

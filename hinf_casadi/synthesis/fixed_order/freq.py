@@ -131,10 +131,18 @@ class PlantFreq:
 
     @staticmethod
     def sigma_max(T) -> np.ndarray:
-        """Largest singular value per frequency."""
+        """Largest singular value per frequency; inf where T(j w) is not finite (a loop
+        with a pole at that frequency, or a singular I - G22 K)."""
         if T.shape[1] == 1 or T.shape[2] == 1:
-            return np.sqrt(np.sum(np.abs(T) ** 2, axis=(1, 2)))
-        return np.linalg.svd(T, compute_uv=False)[:, 0]
+            out = np.sqrt(np.sum(np.abs(T) ** 2, axis=(1, 2)))
+            return np.where(np.isfinite(out), out, np.inf)
+        finite = np.isfinite(T).all(axis=(1, 2))
+        if finite.all():
+            return np.linalg.svd(T, compute_uv=False)[:, 0]
+        out = np.full(T.shape[0], np.inf)
+        if finite.any():
+            out[finite] = np.linalg.svd(T[finite], compute_uv=False)[:, 0]
+        return out
 
     def sigma(self, st, theta, omegas, betas, omega, G=None) -> np.ndarray:
         """sigma_max(T(j w)) of the controller ``theta`` at ``omega`` (finite)."""
