@@ -41,6 +41,18 @@ def rng():
 
 
 @pytest.fixture(scope="session")
+def act(actuator):
+    """Short name of the paper's actuator (the tests of the certificates and the limit)."""
+    return actuator
+
+
+@pytest.fixture(scope="session")
+def unc(uncertainty):
+    """Short name of the +-50 % box on k0 and c0."""
+    return uncertainty
+
+
+@pytest.fixture(scope="session")
 def chain():
     """10 kHz, one sample of delay, Butterworth(4) at 2.5 kHz after the DAC."""
     return hc.Sampled(10e3, delay_samples=1, antialias=hc.Butterworth(4, cutoff_hz=2500.0))

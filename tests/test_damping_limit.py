@@ -23,16 +23,6 @@ COARSE = LimitBasis(n_sections=10, points_per_decade=40)
 
 
 @pytest.fixture(scope="module")
-def act():
-    return hc.ProofMassActuator.paper()
-
-
-@pytest.fixture(scope="module")
-def unc(act):
-    return hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-
-
-@pytest.fixture(scope="module")
 def lim(act, unc):
     return hc.damping_limit(act, unc, BAND, basis=COARSE)
 

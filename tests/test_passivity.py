@@ -14,16 +14,6 @@ from hinf_casadi.analysis import closed_loop
 from hinf_casadi.lft import frf
 
 
-@pytest.fixture(scope="module")
-def act():
-    return hc.ProofMassActuator.paper()
-
-
-@pytest.fixture(scope="module")
-def unc(act):
-    return hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-
-
 def _bandpass():
     """A 2-state velocity band-pass found by a seeded search: passive over the +-50 % box."""
     w1 = 2 * np.pi * 20.2475

@@ -28,21 +28,6 @@ BOX9 = np.array([(dk, dc) for dk in (-1.0, 0.0, 1.0) for dc in (-1.0, 0.0, 1.0)]
 
 
 @pytest.fixture(scope="module")
-def act():
-    return hc.ProofMassActuator.paper()
-
-
-@pytest.fixture(scope="module")
-def unc(act):
-    return hc.ActuatorUncertainty.fraction(act, 0.5, 0.5)
-
-
-@pytest.fixture(scope="module")
-def chain():
-    return hc.Sampled(FS, delay_samples=1, antialias=hc.Butterworth(order=4, cutoff_hz=2500.0))
-
-
-@pytest.fixture(scope="module")
 def passive2():
     """The continuous passive order-2 design of the README (beta* = 1.0002, 122.6 N s/m),
     from ``hc.synthesize(hc.generalized_plant(act, VirtualStructure.paper(), unc), order=2,
