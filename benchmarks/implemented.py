@@ -50,7 +50,6 @@ from hinf_casadi.dsp.loop import analog_loop, sampled_loop
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _out import add_out_arguments, out_dir  # noqa: E402
-from sampled_certificate import damped_chain  # noqa: E402
 
 BAND = (100.0, 1000.0)
 ABOVE_HZ = 1000.0
@@ -75,8 +74,8 @@ def structures(n, seed):
         f_a = float(np.exp(rng.uniform(math.log(100.0), math.log(5000.0))))
         c = float(np.exp(rng.uniform(math.log(1.0), math.log(400.0))))
         k_c = float(np.exp(rng.uniform(math.log(1e4), math.log(1e7))))
-        chains.append(hc.structures.ModelStructure(
-            damped_chain(G, m_a, m_a * (2 * math.pi * f_a) ** 2, c, k_c), label="damped chain"))
+        Z = hc.structures.damped_chain(G, m_a, m_a * (2 * math.pi * f_a) ** 2, c, k_c)
+        chains.append(hc.structures.ModelStructure(Z, label="damped chain"))
     return {"single_mode": singles, "chain": chains}
 
 

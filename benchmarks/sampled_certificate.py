@@ -65,28 +65,6 @@ def _design(cache: Path):
     return d, elapsed
 
 
-def damped_chain(G, m_a: float, k_a: float, c: float, k_c: float) -> ct.StateSpace:
-    """A passive chain G hung by a spring k_c from an attachment mass m_a on k_a || c.
-
-    Z_s = m_a s + c + k_a / s + (k_c in series with the chain), so Re Z_s >= c everywhere.
-    """
-    A, B = np.asarray(G.A, dtype=float), np.asarray(G.B, dtype=float)
-    nc = A.shape[0]
-    at = int(np.flatnonzero(B[:, 0])[0]) - nc // 2
-    Af = np.zeros((nc + 2, nc + 2))
-    Af[0, 1] = 1.0
-    Af[1, 0] = -(k_a + k_c) / m_a
-    Af[1, 1] = -c / m_a
-    Af[1, 2 + at] = k_c / m_a
-    Af[2:, 2:] = A
-    Af[2:, 0] += B[:, 0] * k_c
-    Af[2:, 2 + at] -= B[:, 0] * k_c
-    Bf = np.zeros((nc + 2, 1))
-    Bf[1, 0] = 1.0 / m_a
-    return ct.ss(Af, Bf, Af[1:2, :].copy(), [[1.0 / m_a]], inputs=["f"], outputs=["a_1"],
-                 name="damped_chain")
-
-
 def shaped_structure(m_a: float, k_a: float, c0: float, maxwell) -> ct.StateSpace:
     """Mass m_a on k_a || c0 with Maxwell elements (k_i in series with c_i) to ground.
 
@@ -203,8 +181,8 @@ def main(argv=None) -> int:
         f_a = float(np.exp(rng.uniform(math.log(100.0), math.log(5000.0))))
         c = float(np.exp(rng.uniform(math.log(20.0), math.log(400.0))))
         k_c = float(np.exp(rng.uniform(math.log(1e4), math.log(1e7))))
-        chains.append(hc.structures.ModelStructure(
-            damped_chain(G, m_a, m_a * (2 * math.pi * f_a) ** 2, c, k_c), label="damped chain"))
+        Z = hc.structures.damped_chain(G, m_a, m_a * (2 * math.pi * f_a) ** 2, c, k_c)
+        chains.append(hc.structures.ModelStructure(Z, label="damped chain"))
     shaped = hugging(rep, rng, args.structures)
     # the same shapes hugging the fundamental deficit instead (no alias budget): informational
     fund_hug = hugging(rep, np.random.default_rng(args.seed + 7), args.structures,

@@ -147,25 +147,8 @@ def test_multi_mode_structures_meeting_the_deficit_are_stable(rep, kd, chain, ac
         m_a = float(np.exp(rng.uniform(np.log(0.05), np.log(0.5))))
         k_a = m_a * (2 * math.pi * float(np.exp(rng.uniform(np.log(300), np.log(3000))))) ** 2
         k_c = float(np.exp(rng.uniform(np.log(1e4), np.log(1e7))))
-        # the chain's driving-point accelerance in series with k_c: admittance of the rest
-        A, B, Cc, D = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
-        nc = A.shape[0]
-        # states: x_a, v_a, chain states; the spring force k_c (x_a - x_c) drives the chain
-        # with x_c the chain's attachment displacement (state index 0..nc/2 of its 'at')
-        at = int(np.flatnonzero(B[:, 0])[0]) - nc // 2
-        Af = np.zeros((nc + 2, nc + 2))
-        Af[0, 1] = 1.0
-        Af[1, 0] = -(k_a + k_c) / m_a
-        Af[1, 1] = -c / m_a
-        Af[1, 2 + at] = k_c / m_a
-        Af[2:, 2:] = A
-        Af[2:, 0] += B[:, 0] * k_c
-        Af[2:, 2 + at] -= B[:, 0] * k_c
-        Bf = np.zeros((nc + 2, 1))
-        Bf[1, 0] = 1.0 / m_a
-        Cf = Af[1:2, :].copy()
-        Df = np.array([[1.0 / m_a]])
-        st = hc.structures.ModelStructure(ct.ss(Af, Bf, Cf, Df), label="damped chain")
+        Z = hc.structures.damped_chain(G, m_a, k_a, c, k_c)
+        st = hc.structures.ModelStructure(Z, label="damped chain")
         f = np.geomspace(1.0, 1e5, 2000)
         assert np.all(st.impedance(f).real >= c * (1 - 1e-6))
         assert rep.check(st).meets

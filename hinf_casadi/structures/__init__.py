@@ -18,7 +18,13 @@ the same structure in any of its forms gives the same results.
 
 from ._base import STRUCTURE_FORMS, ModelStructure, Structure
 from .coerce import as_structure, describe_structure
-from .generate import chain_structure, random_chain_structures, sample_frd, single_mode_structures
+from .generate import (
+                       chain_structure,
+                       damped_chain,
+                       random_chain_structures,
+                       sample_frd,
+                       single_mode_structures,
+)
 from .kind import FRF_KINDS, frf_kind, frf_slopes
 from .measured import MeasuredStructure, validate_frd
 from .plate import PlateStructure
@@ -33,6 +39,7 @@ __all__ = [
     "as_structure",
     "describe_structure",
     "chain_structure",
+    "damped_chain",
     "random_chain_structures",
     "single_mode_structures",
     "sample_frd",

@@ -3,6 +3,7 @@
 :func:`chain_structure` returns a ``control.StateSpace`` (accepted wherever a
 structure is, through :func:`~hinf_casadi.structures.as_structure`);
 :func:`random_chain_structures` draws seeded sets for Monte-Carlo checks;
+:func:`damped_chain` hangs a chain behind a grounded damper (a known floor of Re Z_s);
 :func:`single_mode_structures` draws light single-mode structures; :func:`sample_frd`
 turns a model into measured-like data, optionally with seeded noise.
 """
@@ -21,7 +22,8 @@ from .coerce import as_structure
 from .kind import MIN_POINTS
 from .sdof import SDOFStructure
 
-__all__ = ["chain_structure", "random_chain_structures", "single_mode_structures", "sample_frd"]
+__all__ = ["chain_structure", "damped_chain", "random_chain_structures", "single_mode_structures",
+           "sample_frd"]
 
 
 def chain_structure(masses, stiffnesses, damping_ratios, at: int = 0) -> ct.StateSpace:
@@ -83,6 +85,50 @@ def chain_structure(masses, stiffnesses, damping_ratios, at: int = 0) -> ct.Stat
     return ct.ss(A, B, C, D, inputs=["f"], outputs=["a_1"],
                  states=[f"x_{i}" for i in range(n)] + [f"xd_{i}" for i in range(n)],
                  name=f"chain{n}_at{at}")
+
+
+def damped_chain(chain, mass_kg: float, stiffness_n_per_m: float, damping_ns_per_m: float,
+                 coupling_n_per_m: float) -> ct.StateSpace:
+    """A passive chain hung by a spring from an attachment mass on a grounded spring and damper.
+
+    The actuator drives the attachment mass m_a, which sits on k_a || c to the ground;
+    the chain (a driving-point model such as :func:`chain_structure` returns, force in,
+    acceleration of its attachment point out) hangs from it by the spring k_c. Then
+    Z_s = m_a s + c + k_a / s + Z_(k_c in series with the chain), so Re Z_s(j w) >= c at
+    every frequency: a structure whose own driving-point damping is known to be at
+    least ``damping_ns_per_m``.
+
+    Parameters
+    ----------
+    chain : control.StateSpace
+        The hung chain: a :func:`chain_structure` model (states: displacements, then
+        velocities; input the force at its attachment mass).
+    mass_kg, stiffness_n_per_m, damping_ns_per_m, coupling_n_per_m : float
+        m_a (kg), k_a (N/m), c (N s/m) and k_c (N/m).
+
+    Returns
+    -------
+    control.StateSpace
+        Force (N) -> acceleration of the attachment mass (m/s^2).
+    """
+    m_a, k_a, c, k_c = (float(x) for x in (mass_kg, stiffness_n_per_m, damping_ns_per_m,
+                                            coupling_n_per_m))
+    A, B = np.asarray(chain.A, dtype=float), np.asarray(chain.B, dtype=float)
+    nc = A.shape[0]
+    # the chain's attachment displacement: the state whose velocity the force drives
+    at = int(np.flatnonzero(B[:, 0])[0]) - nc // 2
+    Af = np.zeros((nc + 2, nc + 2))
+    Af[0, 1] = 1.0
+    Af[1, 0] = -(k_a + k_c) / m_a
+    Af[1, 1] = -c / m_a
+    Af[1, 2 + at] = k_c / m_a
+    Af[2:, 2:] = A
+    Af[2:, 0] += B[:, 0] * k_c
+    Af[2:, 2 + at] -= B[:, 0] * k_c
+    Bf = np.zeros((nc + 2, 1))
+    Bf[1, 0] = 1.0 / m_a
+    return ct.ss(Af, Bf, Af[1:2, :].copy(), [[1.0 / m_a]], inputs=["f"], outputs=["a_1"],
+                 name="damped_chain")
 
 
 def random_chain_structures(count: int, seed: int = 0, *, max_dof: int = 4,
