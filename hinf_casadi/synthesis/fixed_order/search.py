@@ -899,21 +899,24 @@ def _chain(prob: Problem, su: _Setup, seed: int, objective, constraints, options
     prob.lower_exact = ct.parallel(K0, _padding_state(prob, K0))
 
 
-def _padding_state(prob: Problem, K0: ct.StateSpace) -> ct.StateSpace:
-    """One state with a zero output matrix (K0 + it has K0's transfer function), its real pole
-    at the geometric middle of the plant's frequency range (below half of ``max_pole_hz``):
-    inside the band any implementation samples, never a fast pole a DSP cannot represent."""
+def _padding_state(prob: Problem, K0: ct.StateSpace, gain: float = 0.0) -> ct.StateSpace:
+    """One state whose output gains are ``gain`` times K0's at its pole (``gain = 0``: a zero
+    output matrix, so K0 + it has K0's transfer function), its real pole at the geometric
+    middle of the plant's frequency range (below half of ``max_pole_hz``): inside the band
+    any implementation samples, never a fast pole a DSP cannot represent."""
     ts = prob.scaling.time_scale
     w = math.sqrt(prob.pf.wmin * prob.pf.wmax) * ts
     if prob.opts.max_pole_hz is not None:
         w = min(w, 0.5 * 2 * math.pi * prob.opts.max_pole_hz)
     ny, nu = K0.ninputs, K0.noutputs
-    return ct.ss([[-w]], np.full((1, ny), w), np.zeros((nu, 1)), np.zeros((nu, ny)))
+    g = 0.0 if gain == 0.0 else gain * max(
+        float(np.max(np.abs(ct.frequency_response(K0, [w]).magnitude))), 1e-300)
+    return ct.ss([[-w]], np.full((1, ny), w), np.full((nu, 1), g), np.zeros((nu, ny)))
 
 
 def _lower_start(prob: Problem) -> Start | None:
-    """The chain's order-(k-1) design plus one state of negligible gain (the state of
-    :func:`_padding_state` with an output gain 1e-6 times the design's there) as a start of a
+    """The chain's order-(k-1) design plus one state of negligible gain
+    (:func:`_padding_state` with ``gain=1e-6``) as a start of a
     requirement design; ``None`` without a chained design, a section form or stability.
 
     As a candidate alone (:func:`_lower_candidate`) the padded design only bounds order k
@@ -925,11 +928,7 @@ def _lower_start(prob: Problem) -> Start | None:
     if d is None or prob.lower_exact is None:
         return None
     K0 = d.controller
-    pad = _padding_state(prob, K0)
-    w = -float(pad.A[0, 0])
-    g = 1e-6 * max(float(np.max(np.abs(ct.frequency_response(K0, [w]).magnitude))), 1e-300)
-    pad = ct.ss(pad.A, pad.B, np.full(pad.C.shape, g), pad.D)
-    Ks = prob.scaling.controller_to_scaled(ct.parallel(K0, pad))
+    Ks = prob.scaling.controller_to_scaled(ct.parallel(K0, _padding_state(prob, K0, gain=1e-6)))
     # a generator of its own: the search's stream (templates, restarts) stays as it was
     sec = _sections(prob, *(np.asarray(M, dtype=float) for M in (Ks.A, Ks.B, Ks.C, Ks.D)),
                     np.random.default_rng(0))
