@@ -6,6 +6,10 @@ Cases, on the paper's actuator (Table 1) with the +-50 % box in k and c, band 10
 * ``10k-strict``: fs 10 kHz, delay 1, Butterworth(4) at fs/4, floor 0 (issue: 1.9 N s/m).
 * ``10k-floor50``: the same chain, floor 50 N s/m above 1 kHz. Goal >= 71 N s/m.
 * ``20k-floor50``: fs 20 kHz, delay 1, Butterworth(4) at fs/4, the same floor. Goal >= 178.
+* ``10k-floor50-fundamental``, ``20k-floor50-fundamental``: the same with
+  ``alias_terms=False`` (the fundamental harmonic only, as the issue's estimates of 71 and
+  178 N s/m were made). The default limit also imposes the alias rows, so that the
+  controller's harmonic certificate meets the floor; the goals are shown on both.
 * ``order6``: ``synthesize(plant, order=6, objective=AddedDamping((100, 1000)),
   constraints=[Passivity()], init=limit.reduced_controller(6))``. Goal >= 168 N s/m
   (orders 4-6 from the usual starts stop at 157.3).
@@ -28,8 +32,10 @@ import hinf_casadi as hc
 from hinf_casadi.synthesis import LimitBasis
 
 BAND = (100.0, 1000.0)
-GOALS = {"continuous": 186.0, "10k-floor50": 71.0, "20k-floor50": 178.0, "order6": 168.0}
-CASES = ("continuous", "10k-strict", "10k-floor50", "20k-floor50", "order6")
+GOALS = {"continuous": 186.0, "10k-floor50": 71.0, "20k-floor50": 178.0, "order6": 168.0,
+         "10k-floor50-fundamental": 71.0, "20k-floor50-fundamental": 178.0}
+CASES = ("continuous", "10k-strict", "10k-floor50", "10k-floor50-fundamental", "20k-floor50",
+         "20k-floor50-fundamental", "order6")
 
 
 def _chain(fs):
@@ -57,6 +63,8 @@ def run(cases, quick=False):
         "20k-floor50": {"dsp": _chain(20e3), "structure_damping_ns_per_m": 50.0,
                         "above_hz": 1000.0},
     }
+    for name in ("10k-floor50", "20k-floor50"):
+        specs[name + "-fundamental"] = dict(specs[name], alias_terms=False)
     for name in cases:
         if name == "order6":
             continue

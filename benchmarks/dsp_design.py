@@ -36,14 +36,16 @@ Two starts (``--starts engine,limit``):
   also reports the start's own rechecked value. ``--pole-search N`` adds N LP
   evaluations of a Nelder-Mead search over the start's poles.
 
-Measured 2026-12-22: the committed ``dsp_design.md`` (``--starts limit --no-warmup``, pole
-search 0, load average 15-20, before the limit's LP moved to orthonormal coordinates), and
-``dsp_design_pole_search.md`` (``--orders 6 --starts limit --pole-search 300 --no-warmup`` on
-the final code, load 1-4): 59.90 N s/m at 10 kHz (limit 71.43) and 139.47 at 20 kHz (limit
-178.9), both stable, deficit 0.000 below 1 kHz and 49.99 above on this benchmark's
-independent check of the fundamental. The engine's own starts (earlier table): 15.0 / 18.7 /
-19.4 at 10 kHz and 35.5 at 20 kHz. The certified deficit with the alias terms is not in this
-benchmark: ``benchmarks/implemented.py --start limit`` reports it (214 N s/m at 10 kHz).
+The certificate columns are the harmonic certificate with every alias term
+(``hc.implement(design).passivity``, against the design's own floor: 50 N s/m above 1 kHz,
+the rows' 0.5 below); ``start_engine_check`` in the JSON holds the start's own floor margin,
+band value, certificate and the largest real part of its continuous prototype loop with the
+design model (a start with an unstable one is designed on the decoupled model).
+
+Measured 2026-12-22 (``dsp_design.md``, two runs merged, the floor rows with the alias
+terms): engine starts 14.46 / 19.97 / 20.01 N s/m at orders 2 / 4 / 6 (10 kHz); limit
+starts at order 6: 40.75 N s/m at 10 kHz (limit 66.82) and 38.66 at 20 kHz (limit 94.96);
+every design certified for its floor.
 
 Timing: one untimed warm-up design per order (it compiles the NLP of that structure
 into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,
@@ -59,6 +61,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import control as ct
@@ -130,7 +133,17 @@ def check(design, act, unc) -> dict:
     below, above = f < ABOVE, f >= ABOVE
     lam = np.linalg.eigvals(np.asarray(design.controller.A)) if design.controller.nstates \
         else np.zeros(0)
+    # the certificate with every alias harmonic (not independent of the package: it is the
+    # verdict a user gets), against the design's own floor (50 above 1 kHz, 0.5 below)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hc.HinfCasadiWarning)
+        rep = hc.implement(design).passivity
     return {"added_damping_ns_per_m": float(band.min()),
+            "certified_below_ns_per_m": rep.max_deficit_ns_per_m((1e-3, ABOVE * (1 - 1e-9))),
+            "certified_above_ns_per_m": rep.max_deficit_ns_per_m((ABOVE, 1e9)),
+            "certified_critical_hz": rep.critical_frequency_hz,
+            "beta_s": rep.margin, "certified": rep.certified,
+            "certificate_s": rep.timings["total"],
             "stable": bool(np.all(lam.real < 0)),
             "band_min_at_hz": float(fb[int(np.argmin(band))]),
             "deficit_below_ns_per_m": float(deficit[below].max()),
@@ -165,6 +178,7 @@ def main(argv=None) -> int:
                     help="limit start: LP evaluations of the local pole search after the fit "
                     "(reduced_limit(pole_search=...); default 0)")
     ap.add_argument("--out", default="./bench_out")
+    ap.add_argument("--stem", default="dsp_design", help="output file names (STEM.json/.md)")
     ap.add_argument("--update-results", action="store_true",
                     help="write into benchmarks/results instead of --out")
     ap.add_argument("--no-chain", action="store_true",
@@ -215,6 +229,28 @@ def main(argv=None) -> int:
                     red = lim.reduced_limit(order, pole_search=args.pole_search)
                     init = hc.sampling.tustin_prototype(red.controller, chains[c])
                     t_start = time.perf_counter() - t0
+                    # the engine's own check of the start (its floor margin and band value)
+                    from hinf_casadi.lft import lower_lft
+                    from hinf_casadi.synthesis.implemented import band_minima, floor_margin
+                    ch = chains[c].for_design()
+                    rep0 = hc.robust.sampled_passivity(
+                        init, ch, actuator=act, uncertainty=unc,
+                        structure_damping_ns_per_m=FLOOR, above_hz=ABOVE,
+                        floor_below_ns_per_m=TOL)
+                    lam0 = np.linalg.eigvals(lower_lft(plant, init).A)
+                    row["start_engine_check"] = {
+                        "beta_s": floor_margin(init, act, unc, ch, FLOOR, ABOVE)[0],
+                        "band_ns_per_m": band_minima(init, act, unc, BAND, ch)[0][1],
+                        "certified_beta_s": rep0.margin,
+                        "certified_below_ns_per_m": rep0.max_deficit_ns_per_m(
+                            (1e-3, ABOVE * (1 - 1e-9))),
+                        "certified_above_ns_per_m": rep0.max_deficit_ns_per_m((ABOVE, 1e9)),
+                        # the engine keeps the continuous design-model loop (the prototype
+                        # closed with the virtual structure) stable: irrelevant to the
+                        # implemented loop, but a start outside it is not kept
+                        "design_model_loop_max_real_rad_s": float(np.max(lam0.real)),
+                        "controller": {k: np.asarray(getattr(init, k)).tolist()
+                                       for k in ("A", "B", "C", "D")}}
                     row.update({"init": "lim.reduced_controller(order)",
                                 "start_ns_per_m": red.ns_per_m,
                                 "start_floor_slack_ns_per_m": red.floor_slack_ns_per_m,
@@ -233,7 +269,10 @@ def main(argv=None) -> int:
                     row["fraction_of_lp"] = row["added_damping_ns_per_m"] / lp
                     row["meets_damping"] = row["added_damping_ns_per_m"] >= goal
                     row["meets_deficit"] = (row["deficit_below_ns_per_m"] <= TOL + 1e-9
-                                            and row["deficit_above_ns_per_m"] <= FLOOR + 1e-9)
+                                            and row["deficit_above_ns_per_m"] <= FLOOR + 1e-9
+                                            and row["certified_below_ns_per_m"] <= TOL + 1e-6
+                                            and row["certified_above_ns_per_m"]
+                                            <= FLOOR + 1e-6)
                     row["meets_time"] = row["time_s"] <= TIME_GOAL_S
                     row["controller"] = {k: np.asarray(getattr(d.controller, k)).tolist()
                                          for k in ("A", "B", "C", "D")}
@@ -242,7 +281,9 @@ def main(argv=None) -> int:
                       f"{row.get('added_damping_ns_per_m', math.nan):.2f} N s/m (goal {goal:g}, "
                       f"limit {lp:.1f}), start {row.get('start_ns_per_m', math.nan):.2f}, "
                       f"deficit < 1 kHz {row.get('deficit_below_ns_per_m', math.nan):.3f}, "
-                      f"> 1 kHz {row.get('deficit_above_ns_per_m', math.nan):.2f}, "
+                      f"> 1 kHz {row.get('deficit_above_ns_per_m', math.nan):.2f}, certified "
+                      f"{row.get('certified_below_ns_per_m', math.nan):.3f} / "
+                      f"{row.get('certified_above_ns_per_m', math.nan):.2f}, "
                       f"{row['time_s']:.1f} s, {status}", flush=True)
     meta = {"python": sys.version.split()[0], "hinf_casadi": hc.__version__,
             "threads": os.environ.get("OPENBLAS_NUM_THREADS"), "band_hz": BAND,
@@ -250,26 +291,29 @@ def main(argv=None) -> int:
             "box": "+-50 % of k0 and c0", "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ",
                                                                      time.gmtime())}
     meta["limits"] = limits
-    (out / "dsp_design.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    (out / f"{args.stem}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = ["| chain | start | order | in-band (N s/m) | goal | % of limit | start's value | "
-             "deficit < 1 kHz | deficit > 1 kHz | stable | time (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "deficit < 1 kHz | deficit > 1 kHz | certified < 1 kHz | certified > 1 kHz | "
+             "beta*_s | stable | time (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "added_damping_ns_per_m" not in r:
             lines.append(f"| {r['case']} | {r['start']} | {r['order']} | failed | | | | | | | "
-                         f"{r['time_s']:.1f} |")
+                         f"| | | {r['time_s']:.1f} |")
             continue
         sv = f"{r['start_ns_per_m']:.2f}" if "start_ns_per_m" in r else ""
         lines.append(f"| {r['case']} | {r['start']} | {r['order']} | "
                      f"{r['added_damping_ns_per_m']:.2f} | {r['goal_ns_per_m']:g} | "
                      f"{100 * r['fraction_of_lp']:.0f} % | {sv} | "
                      f"{r['deficit_below_ns_per_m']:.3f} | {r['deficit_above_ns_per_m']:.2f} | "
+                     f"{r['certified_below_ns_per_m']:.3f} | "
+                     f"{r['certified_above_ns_per_m']:.2f} | {r['beta_s']:.4g} | "
                      f"{'yes' if r['stable'] else 'NO'} | {r['time_s']:.1f} |")
     for c, lim in limits.items():
         lines.append(f"\n{c}: {lim['summary']}; {lim['time_s']:.0f} s")
-    (out / "dsp_design.md").write_text("\n".join(lines) + "\n")
+    (out / f"{args.stem}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    print(f"wrote {out / 'dsp_design.json'}, {out / 'dsp_design.md'}")
+    print(f"wrote {out / (args.stem + '.json')}, {out / (args.stem + '.md')}")
     return 0
 
 

@@ -17,8 +17,10 @@ For continuous time and DSPs at 10, 20 and 40 kHz (one sample of delay, ZOH, a
   sampled loop (transition-matrix eigenvalues, :mod:`hinf_casadi.dsp.loop`) on a DSP,
   the closed-loop poles in continuous time. Each structure is classified by whether it
   meets the design's certified deficit d(f) (``Implementation.passivity.check``; in
-  continuous time Re Z_s >= max(0, -min Re Z_a)); the goal is 0 unstable among those that
-  do; the count among those that do not is reported.
+  continuous time Re Z_s >= max(0, -min Re Z_a)), and by whether it meets the floor the
+  design assumed (Re Z_s >= floor(f) on a grid to 200 kHz: the design's
+  ``structure_damping_ns_per_m`` above 1 kHz and its rows' 0.5 N s/m below); the goal is
+  0 unstable among those that do; the counts among those that do not are reported.
 
 Writes ``implemented.json`` and ``implemented.md`` to ``--out`` (default ./bench_out;
 ``--update-results`` for the committed benchmarks/results). ``--start limit
@@ -86,7 +88,8 @@ def continuous_deficit(design, act, unc):
 
 
 def monte_carlo(design, impl, act, unc, families):
-    """Counts per family: meets / does not meet the certified deficit, and unstable."""
+    """Counts per family: meets / does not meet the certified deficit, and unstable; and the
+    same for the design's assumed floor (sampled: ``impl.passivity.floor``)."""
     out = {}
     if impl is not None:
         Kd, delay, filt = impl.controller, impl.delay_samples, impl.antialias
@@ -94,16 +97,19 @@ def monte_carlo(design, impl, act, unc, families):
     else:
         d_c = continuous_deficit(design, act, unc)
     for fam, sts in families.items():
-        counts = {"meets": [0, 0], "does_not": [0, 0]}
+        counts = {"meets": [0, 0], "does_not": [0, 0], "meets_floor": [0, 0],
+                  "below_floor": [0, 0]}
         for st in sts:
             s = hc.as_structure(st)
             if impl is not None:
                 meets = rep.check(s).meets
+                on_floor = bool(np.all(s.impedance(F_CHECK).real >= rep.floor(F_CHECK) - 1e-9))
                 loop = analog_loop(s, act, unc, None, filt)
                 unstable = bool(sampled_loop(loop, Kd, delay).spectral_radius(
                     BOX9[:, 0], BOX9[:, 1]).max() >= 1.0)
             else:
                 meets = bool(np.all(s.impedance(F_CHECK).real >= d_c - 1e-9))
+                on_floor = meets
                 unstable = False
                 for dk, dc in BOX9:
                     L = hc.closed_loop(design.controller, structure=s,
@@ -111,9 +117,10 @@ def monte_carlo(design, impl, act, unc, families):
                     if np.max(np.linalg.eigvals(L.A).real) >= 0:
                         unstable = True
                         break
-            key = "meets" if meets else "does_not"
-            counts[key][0] += 1
-            counts[key][1] += int(unstable)
+            for key in ("meets" if meets else "does_not",
+                        "meets_floor" if on_floor else "below_floor"):
+                counts[key][0] += 1
+                counts[key][1] += int(unstable)
         out[fam] = {k: {"n": v[0], "unstable": v[1]} for k, v in counts.items()}
     return out
 
@@ -171,8 +178,8 @@ def run(args):
                         dmax = float(continuous_deficit(d, act, unc).max())
                         crit, dfund = math.nan, dmax
                     else:
-                        impl = hc.implement(d, simulate=False, structure_damping_ns_per_m=floor,
-                                            floor_above_hz=above)
+                        # the design's own floor (and its rows' 0.5 N s/m below 1 kHz)
+                        impl = hc.implement(d, simulate=False)
                         beta = impl.passivity.margin
                         dmax = impl.passivity.max_deficit_ns_per_m()
                         crit = impl.passivity.critical_frequency_hz
@@ -221,13 +228,17 @@ def markdown(rows):
                          f"{_num(r.get('max_fundamental_deficit_ns_per_m'))} | "
                          f"{r['seconds']:.1f} |")
     lines += ["", "| DSP | floor | MC order | family | meet d(f): n (unstable) | "
-              "do not: n (unstable) |", "|---|---|---|---|---|---|"]
+              "do not: n (unstable) | meet the floor: n (unstable) | below it: n (unstable) |",
+              "|---|---|---|---|---|---|---|---|"]
     for c in rows:
         dsp = "continuous" if c["fs_hz"] is None else f"{c['fs_hz'] / 1e3:g} kHz"
         for fam, v in c.get("monte_carlo", {}).items():
             lines.append(f"| {dsp} | {c['floor_ns_per_m']:g} | {c['monte_carlo_order']} | {fam} | "
                          f"{v['meets']['n']} ({v['meets']['unstable']}) | "
-                         f"{v['does_not']['n']} ({v['does_not']['unstable']}) |")
+                         f"{v['does_not']['n']} ({v['does_not']['unstable']}) | "
+                         + (f"{v['meets_floor']['n']} ({v['meets_floor']['unstable']}) | "
+                            f"{v['below_floor']['n']} ({v['below_floor']['unstable']}) |"
+                            if "meets_floor" in v else "- | - |"))
     return "\n".join(lines) + "\n"
 
 

@@ -257,11 +257,13 @@ def _freq(frequency_hz) -> np.ndarray:
 
 
 def structure_damping_floor(frequency_hz, structure_damping_ns_per_m: float,
-                            above_hz: float | None = None) -> np.ndarray:
+                            above_hz: float | None = None,
+                            below_ns_per_m: float = 0.0) -> np.ndarray:
     """The driving-point damping a structure is assumed to bring, N s/m, at each frequency.
 
-    ``structure_damping_ns_per_m`` at f >= ``above_hz`` and 0 below (at every frequency
-    when ``above_hz`` is None): the floor of a sampled-passivity certificate and of
+    ``structure_damping_ns_per_m`` at f >= ``above_hz`` and ``below_ns_per_m`` (default 0)
+    below (``structure_damping_ns_per_m`` at every frequency when ``above_hz`` is None):
+    the floor of a sampled-passivity certificate and of
     ``Passivity(structure_damping_ns_per_m=..., above_hz=...)``.
 
     Parameters
@@ -269,6 +271,7 @@ def structure_damping_floor(frequency_hz, structure_damping_ns_per_m: float,
     frequency_hz : array_like
     structure_damping_ns_per_m : float
     above_hz : float or None
+    below_ns_per_m : float
 
     Returns
     -------
@@ -276,7 +279,9 @@ def structure_damping_floor(frequency_hz, structure_damping_ns_per_m: float,
     """
     f = np.asarray(frequency_hz, dtype=float)
     d = float(structure_damping_ns_per_m)
-    return np.full(f.shape, d) if above_hz is None else np.where(f >= above_hz, d, 0.0)
+    if above_hz is None:
+        return np.full(f.shape, max(d, float(below_ns_per_m)))
+    return np.where(f >= above_hz, d, float(below_ns_per_m))
 
 
 def zoh_response(frequency_hz, fs: float) -> np.ndarray:

@@ -114,6 +114,13 @@ def test_sampled_limit_recheck_and_floor(lim, lim_d, act, unc, chain):
     assert lim_d.lp_value * (1 - 2e-2) <= lim_d.ns_per_m <= lim_d.lp_value * (1 + 1e-3)
     assert 0.99 <= lim_d.repair_scale <= 1.0
     assert lim_d.floor_slack_ns_per_m >= -1e-6
+    # the alias terms: the harmonic certificate keeps the deficit within the floor (every
+    # alias given its floor; below 1 kHz a rounding-level 1e-4 N s/m)
+    rep = hc.robust.sampled_passivity(K, chain, actuator=act, uncertainty=unc,
+                                      structure_damping_ns_per_m=50.0, above_hz=1000.0)
+    assert rep.certifiable
+    assert rep.max_deficit_ns_per_m((1000.0, 1e7)) <= 50.0 + 1e-6
+    assert rep.max_deficit_ns_per_m((1e-3, 999.0)) <= 1e-4
     with pytest.raises(hc.ParameterError, match="reduced_limit"):
         lim.reduced_limit(2)
 

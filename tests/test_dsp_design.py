@@ -64,6 +64,11 @@ def test_floor_semantics():
     np.testing.assert_allclose(im.floor_ns_per_m(f), [0.5] * 4)
     np.testing.assert_allclose(im.floor_ns_per_m(f, 50.0, 1000.0), [0.5, 0.5, 50.0, 50.0])
     np.testing.assert_allclose(im.floor_ns_per_m(f, 50.0), [50.0] * 4)
+    # what a certificate assumes the structure brings: below above_hz the stated value
+    sdf = hc.sampling.structure_damping_floor
+    np.testing.assert_allclose(sdf(f, 50.0, 1000.0), [0.0, 0.0, 50.0, 50.0])
+    np.testing.assert_allclose(sdf(f, 50.0, 1000.0, 0.5), [0.5, 0.5, 50.0, 50.0])
+    np.testing.assert_allclose(sdf(f, 50.0, None, 0.5), [50.0] * 4)
     p = hc.Passivity(structure_damping_ns_per_m=50.0, above_hz=1000.0)
     assert p.floor and not hc.Passivity().floor
     assert "floor 50 N s/m above 1000 Hz" in p.name
@@ -106,8 +111,12 @@ def test_nlp_rows_equal_the_checker(actuator, uncertainty):
         want = (actuator.mass * s * (ke * s * s + c * s + k)
                 / (actuator.mass * s * s + c * s + k)).real
         for i in range(f.size):
-            slot = [w[i], 1.0, ke[i].real, ke[i].imag, dk, dc, 0.25]
+            slot = [w[i], 1.0, ke[i].real, ke[i].imag, dk, dc, 0.25, 0.0]
             row = ca.Function("r", [theta], [floor_row(st, theta, [], [], slot, 1.0, act)])
+            # the alias term: alias / dref times |K(j w_proto)|^2 (K = 1 here)
+            arow = ca.Function("a", [theta], [floor_row(st, theta, [], [], slot[:7] + [0.1],
+                                                        1.0, act)])
+            assert float(arow(1.0)) == pytest.approx(want[i] + 0.25 - 0.1, rel=1e-9, abs=1e-9)
             drow = ca.Function("d", [theta], [impl_damping_row(st, theta, [], [], slot[:6],
                                                                2.0, act)])
             assert float(row(1.0)) == pytest.approx(want[i] + 0.25, rel=1e-9, abs=1e-9)
@@ -262,6 +271,28 @@ def test_dsp_design_meets_its_floor_independently(dsp_design, actuator, uncertai
     assert d.requirements[0].value > 10.0     # a useful design, not the bare actuator
 
 
+def test_dsp_design_is_certified_with_its_alias_terms(dsp_design, actuator, uncertainty):
+    """The floor rows carry the alias term: the harmonic certificate of the implemented loop
+    (every alias bounded) keeps the deficit within the floor: at most 0.5 N s/m (the rows'
+    tolerance) below 1 kHz and 50 above: the design's own floor covers it."""
+    rep = hc.implement(dsp_design).passivity
+    assert (rep.floor_ns_per_m, rep.floor_above_hz, rep.floor_below_ns_per_m) == (50.0, 1000.0,
+                                                                                   0.5)
+    assert rep.certified and rep.margin >= 1.0
+    assert "(0.5 below)" in rep.verdict()
+    assert rep.max_deficit_ns_per_m((1000.0, 1e7)) <= 50.0 + 1e-6
+    assert rep.max_deficit_ns_per_m((0.01, 999.0)) <= 0.5 + 1e-6
+    # the alias term at the folds, per unit |K_d|^2, against the certificate's own pieces
+    f = np.array([300.0, 4000.0, 9990.0])
+    S_, P, Z, alias = hc.robust.sampled.alias_coefficients(
+        f, dsp_design.dsp, actuator, uncertainty, 1.0, 50.0, 1000.0)
+    np.testing.assert_allclose(alias, S_ * P + S_ ** 2 * (Z + np.array([0.0, 50.0, 50.0])),
+                               rtol=1e-12)
+    assert np.all(np.diff(S_) > 0)          # the aliases close in as f -> fs/2
+    with pytest.raises(hc.ParameterError, match="frequency_hz"):
+        hc.robust.sampled.alias_coefficients([11e3], dsp_design.dsp, actuator, uncertainty)
+
+
 def test_an_unstable_controller_has_no_floor_margin(plant2):
     """K with a right-half-plane pole pair (here 508.7 Hz, the failure mode of an order-4
     design at 20 kHz that stopped at its iteration limit) is active whatever Re Z_a says on
@@ -275,3 +306,41 @@ def test_an_unstable_controller_has_no_floor_margin(plant2):
     value, method = req.value(unstable, plant2)
     assert value == 0.0 and "unstable" in method
     assert req.value(stable, plant2)[0] > 0.0
+
+
+def test_decoupled_design_model_constrains_only_the_controller(plant2):
+    """With the measurement decoupled (C2 = 0, D22 = 0) the closed loop is block triangular:
+    its poles are the plant's and the controller's, whatever the controller."""
+    dec = im.decoupled_design_model(plant2)
+    assert dec.meta["decoupled_for_dsp"] and dec.system.ninputs == plant2.system.ninputs
+    rng = np.random.default_rng(2)
+    K = _random_k(rng, order=4)
+    # a gain that destabilizes the coupled loop through the plant's 1e5 feed-through
+    K = ct.parallel(K, ct.ss([], [], [], [[-1e-3]]))
+    assert not im.prototype_loop_stable(plant2, K)
+    cl = np.linalg.eigvals(dec.closed_loop(K).A)
+    want = np.concatenate([np.linalg.eigvals(plant2.system.A), np.linalg.eigvals(K.A)])
+    np.testing.assert_allclose(np.sort_complex(cl), np.sort_complex(want), rtol=1e-7,
+                               atol=1e-7)
+    assert im.prototype_loop_stable(dec, K)
+
+
+def test_an_init_outside_the_prototype_loop_is_designed_decoupled(plant2, actuator,
+                                                                  uncertainty, chain, lim_d,
+                                                                  monkeypatch):
+    """An init whose continuous prototype loop is unstable is not lost: it is designed on
+    the decoupled model, the engine's starts on the design model, and the better design is
+    returned, never worse than the init (here the check is forced, on a start that meets
+    the floor)."""
+    K0 = lim_d.reduced_controller(2)
+    monkeypatch.setattr(im, "prototype_loop_stable", lambda plant, K: False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hc.HinfCasadiWarning)     # "init kept" or not
+        d = hc.synthesize(plant2, order=2, init=K0, objective=hc.AddedDamping((100, 1000)),
+                          constraints=[hc.Passivity(structure_damping_ns_per_m=50.0,
+                                                    above_hz=1000.0)], dsp=chain, chain=False)
+    assert d.stable and math.isfinite(d.gamma)
+    assert all(r.met for r in d.requirements)
+    start = im.band_minima(K0, actuator, uncertainty, (100.0, 1000.0), chain.for_design())[0][1]
+    assert d.requirements[0].value >= start * (1 - 1e-6)
+    assert hc.implement(d).passivity.certified

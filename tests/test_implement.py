@@ -576,6 +576,12 @@ def test_cli_implement(d4, tmp_path):
     assert code == 1 and "NOT certified" in text and "as implemented:" in text
     assert "driving-point damping is at least d(f)" in payload["verdict"]
     assert (tmp_path / "dm.h").exists() and payload["max_deficit_ns_per_m"] > 0
+    # the floor's parts from the command line: above 1 kHz, and what is assumed below it
+    args = parser.parse_args(["implement", str(path), "--no-simulate", "--structure-damping",
+                              "200", "--floor-above", "1000", "--floor-below", "0.5"])
+    with pytest.warns(HinfCasadiWarning, match="not passive"):
+        code, payload, text = cmd_implement(args)
+    assert "(0.5 below)" in payload["verdict"] and "(0.5 below)" in text
     # --structure: a state-space file gives alpha* on it (as --sdof does); a measured FRF
     # has no state space, so its damping is checked against d(f) instead
     from hinf_casadi.structures import sample_frd

@@ -257,6 +257,41 @@ def test_floor_and_margin(kd, chain, act, unc, rep):
     np.testing.assert_array_equal(above.floor([500.0, 2000.0]), [0.0, 1e4])
 
 
+def test_a_floor_lets_the_aliases_take_their_share(kd, chain, act, unc, rep):
+    """With a floor of 120 N s/m at every frequency, the least-total allocation asks 126.9 at
+    the fundamental; capping every alias at the floor certifies the same controller. The
+    exact loop agrees: SDOF structures with c = 120 N s/m are stable at the 3 x 3 box."""
+    floor = 120.0
+    r = sampled_passivity(kd, chain, actuator=act, uncertainty=unc,
+                          structure_damping_ns_per_m=floor)
+    assert rep.max_deficit_ns_per_m() > floor           # the allocation without the floor
+    assert r.certified and r.margin > 1.0
+    assert r.max_deficit_ns_per_m() <= floor + S.DEFICIT_TOL
+    assert r.max_deficit_ns_per_m() >= float(np.max(rep.fundamental_deficit_ns_per_m))
+    # the re-allocated folds: their alias disk and the fundamental condition, recomputed
+    lift = S._Lifted(kd, chain, act, unc, S._fold_grid(chain.fs, 0.1))
+    N = r.alias_harmonics
+    n = S._harmonics(N)
+    d_fold, d_alias, *_ = S._deficit(
+        lift, 1.0, S.ALIAS_BUDGET, N,
+        (np.full(lift.f.size, floor), np.full((lift.f.size, n.size), floor), floor))
+    wn, qn = lift.harmonic_q(n)
+    hmax, zmin, _ = S._box_bounds(wn, act, unc, 1.0)
+    pmax = np.abs(lift.beta)[:, None] * np.abs(qn) * hmax
+    a = (pmax / (zmin + d_alias)).sum(axis=1) + np.abs(lift.beta) * S._tail_per_beta(
+        lift, 1.0, N, floor)
+    h0, _, z0 = S._box_bounds(lift.w, act, unc, 1.0)
+    p0 = np.abs(lift.beta * lift.q0) * h0
+    fund = -S._worst_on_box(lift.k_eff, lift.w, act, unc, 1.0)[0]
+    assert np.all(a < 1.0)
+    assert np.all(fund + a * p0 + a * a * z0 <= d_fold * (1 - a * a) + 1e-9 * (1 + d_fold))
+    for f_mode in (22.0, 300.0, 1480.0, 4900.0, 5100.0, 9000.0):
+        for mass in (0.05, 1.0):
+            st = hc.SDOFStructure(mass, mass * (2 * math.pi * f_mode) ** 2, floor)
+            assert r.check(st).meets
+            assert np.all(_radius(st, kd, chain, act, unc) < 1 - 1e-12)
+
+
 def test_continuous_controller_by_tustin_warp(passive2, kd, chain, act, unc, rep):
     r = sampled_passivity(passive2, chain, actuator=act, uncertainty=unc)
     np.testing.assert_allclose(r.deficit_ns_per_m, rep.deficit_ns_per_m, rtol=1e-6, atol=1e-9)

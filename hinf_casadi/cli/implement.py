@@ -5,7 +5,7 @@
     hinf-casadi implement FILE [--fs 10000] [--delay 1] [--lpf 4,2000 | 4,fs/4 | none]
                                [--method tustin] [--prewarp HZ] [--sdof]
                                [--structure-damping NS_PER_M] [--floor-above HZ]
-                               [--quantize q15] [--fast-modes residualize]
+                               [--floor-below NS_PER_M] [--quantize q15] [--fast-modes residualize]
                                [--header OUT.h] [--export-json OUT.json] [--overwrite]
                                [--no-simulate]
     hinf-casadi implement FILE --sweep [--fs-min 2000] [--fs-max 100000] [--points 25]
@@ -88,6 +88,10 @@ def add_parser(subparsers, parents=()):
                    "(N s/m) the structure brings (default: the design's floor, else 0)")
     p.add_argument("--floor-above", type=float, metavar="HZ",
                    help="the floor applies above this frequency only (default: everywhere)")
+    p.add_argument("--floor-below", type=float, metavar="NS_PER_M",
+                   help="damping (N s/m) assumed below --floor-above (default: 0.5, the "
+                   "tolerance of a chain design's floor rows, when the floor comes from the "
+                   "design; else 0)")
     p.add_argument("--quantize", action="append", choices=("q15", "q31"),
                    help="also report fixed-point coefficients (repeatable)")
     p.add_argument("--fast-modes", choices=FAST_MODE_POLICIES, default=None,
@@ -248,7 +252,8 @@ def cmd_implement(args, ctx=None):
         common["prewarp_hz"] = args.prewarp
     impl = implement(d, args.fs, quantize=args.quantize, simulate=not args.no_simulate,
                      structure_damping_ns_per_m=args.structure_damping,
-                     floor_above_hz=args.floor_above, **common)
+                     floor_above_hz=args.floor_above, floor_below_ns_per_m=args.floor_below,
+                     **common)
     from ..robust.passivity import passivity
 
     beta = passivity(impl.continuous_controller, actuator=d.plant.actuator, uncertainty=unc).margin

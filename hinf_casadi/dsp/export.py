@@ -101,6 +101,8 @@ def c_header_text(impl, name: str = "hc_controller", force: bool = False) -> str
            f"Assumed floor (the structure's own driving-point damping): "
            f"{pas.floor_ns_per_m:g} N s/m"
            + (f" above {pas.floor_above_hz:g} Hz" if pas.floor_above_hz else "")
+           + (f", {pas.floor_below_ns_per_m:g} N s/m below" if pas.floor_below_ns_per_m
+              else "")
            + f"; max deficit d(f) {pas.max_deficit_ns_per_m():.6g} N s/m at "
            f"{pas.critical_frequency_hz:.6g} Hz; beta*_s = {pas.margin:.6g}.",
            f"Chain: {pas.dsp.describe()}."] if pas is not None else []),
@@ -253,6 +255,7 @@ def _passivity_doc(pas) -> dict:
         "verdict": pas.verdict(), "assumptions": pas.assumptions(),
         "certified": pas.certified, "beta_star_s": pas.margin,
         "floor_ns_per_m": pas.floor_ns_per_m, "floor_above_hz": pas.floor_above_hz,
+        "floor_below_ns_per_m": pas.floor_below_ns_per_m,
         "max_deficit_ns_per_m": pas.max_deficit_ns_per_m(),
         "critical_frequency_hz": pas.critical_frequency_hz,
         "critical_point": pas.critical_point,

@@ -752,14 +752,22 @@ def _chain_arguments(design_or_controller, fs, given: dict) -> tuple:
     return fs, out, notes
 
 
-def _floor_of(design, value, above_hz) -> tuple:
-    """(N s/m, above Hz): the argument, else the design's Passivity floor, else (0, None)."""
-    if value is not None:
-        return value, above_hz
+def _floor_of(design, value, above_hz, below) -> tuple:
+    """(N s/m, above Hz, below N s/m): the arguments, else the design's Passivity floor
+    (and its rows' tolerance below above_hz), else (0, None, 0)."""
+    from ..synthesis.implemented import FLOOR_TOL_NS_PER_M
+
     stored = getattr(design, "structure_damping", None)
+    rows = stored is not None or getattr(design, "dsp", None) is not None
+    if below is None:
+        below = FLOOR_TOL_NS_PER_M if rows and value is None else 0.0
+    if value is not None:
+        return value, above_hz, below
     if stored is not None:
-        return stored[0], stored[1] if above_hz is None else above_hz
-    return 0.0, above_hz
+        return stored[0], stored[1] if above_hz is None else above_hz, below
+    if rows:        # a chain design with no structure damping: its rows' tolerance everywhere
+        return below, None, 0.0
+    return 0.0, above_hz, below
 
 
 def implement(design_or_controller, fs=None, *, method=_DEFAULT, prewarp_hz=_DEFAULT,
@@ -768,7 +776,8 @@ def implement(design_or_controller, fs=None, *, method=_DEFAULT, prewarp_hz=_DEF
               fast_modes=_DEFAULT, quantize=None, band=CONTROL_BAND_HZ,
               reduction_structure=None, simulate: bool = True, n_rays: int = cert.N_RAYS,
               seed: int = 0, structure_damping_ns_per_m: float | None = None,
-              floor_above_hz: float | None = None) -> Implementation:
+              floor_above_hz: float | None = None,
+              floor_below_ns_per_m: float | None = None) -> Implementation:
     """Discretize a controller for a DSP at ``fs`` and certify it as implemented.
 
     Without a structure (a model-free design) the verdict is the certificate of the
@@ -845,6 +854,11 @@ def implement(design_or_controller, fs=None, *, method=_DEFAULT, prewarp_hz=_DEF
     floor_above_hz : float, optional
         The floor applies only above this frequency (Hz); default every frequency (or
         the design's ``above_hz`` when the floor comes from the design).
+    floor_below_ns_per_m : float, optional
+        Damping (N s/m, >= 0) assumed below ``floor_above_hz``. Default: when the floor
+        comes from a design made with floor rows (a chain or a structure-damping floor),
+        their tolerance :data:`hinf_casadi.synthesis.implemented.FLOOR_TOL_NS_PER_M`
+        (0.5 N s/m: those rows allow Re Z_a,impl >= -0.5 there); else 0.
 
     Returns
     -------
@@ -889,7 +903,7 @@ def implement(design_or_controller, fs=None, *, method=_DEFAULT, prewarp_hz=_DEF
                              reduction_structure=reduction_structure, simulate=simulate,
                              n_rays=n_rays, seed=seed,
                              floor=_floor_of(design_or_controller, structure_damping_ns_per_m,
-                                             floor_above_hz))
+                                             floor_above_hz, floor_below_ns_per_m))
     for note in notes:
         warn(note)
     return impl
@@ -898,7 +912,7 @@ def implement(design_or_controller, fs=None, *, method=_DEFAULT, prewarp_hz=_DEF
 def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, antialias,
                filter_position, structure, actuator, uncertainty, vs, fast_modes, quantize,
                band, reduction_structure, simulate, n_rays, seed, light=False, cache=None,
-               floor=(0.0, None)):
+               floor=(0.0, None, 0.0)):
     t_all = time.perf_counter()
     timings = {}
     if antialias is _DEFAULT:
@@ -950,7 +964,8 @@ def _implement(design_or_controller, fs, *, method, prewarp_hz, delay_samples, a
     pas = None
     if not light:
         pas = sampled_passivity(Kd, chain, actuator=actuator, uncertainty=uncertainty,
-                                structure_damping_ns_per_m=floor[0], above_hz=floor[1])
+                                structure_damping_ns_per_m=floor[0], above_hz=floor[1],
+                                floor_below_ns_per_m=floor[2])
         if structure is None and not pas.certified:
             notes.append("as implemented the controller is not passive over the actuator box: "
                          + pas.verdict())

@@ -138,6 +138,10 @@ def plot_deficit(report, structure=None, ax=None) -> Figure:
 
         title += "\n" + "\n".join(textwrap.wrap(dsp.describe(), 80))
     ax.set_xscale("log")
+    n_harm = getattr(report, "alias_harmonics", None)
+    if dsp is not None and n_harm:
+        # the computed harmonics (a floor carried beyond them is not drawn to its end)
+        ax.set_xlim(f[0], min(f[-1], (n_harm + 1) * dsp.fs))
     ax.set_yscale("log")
     style_log_axis(ax, "Damping [N s/m]")
     ax.set_xlabel("Frequency [Hz]")

@@ -56,7 +56,14 @@ per fold w in (0, fs/2]:
   in closed form (``_box_bounds``); eps (at most :data:`ALIAS_BUDGET`, tried on a
   log grid) is chosen per fold to ask the least total damping d_0 + sum d_n of the
   fold's harmonics;
-* the *tail* |n| > N: bounded analytically with d = 0 (only passivity), using
+* *with a floor* (the damping the structure is assumed to bring): a fold whose
+  least-total choice asks more than the floor somewhere is re-allocated with every
+  alias harmonic, and the tail, given at most its floor (a capped water-filling per
+  radius, any radius below 1: :func:`_capped_fill`), keeping the choice with the least
+  excess over the floor, then the least total. Both choices are valid curves; the
+  capped one is the row a design for the chain imposes (:func:`alias_coefficients`);
+* the *tail* |n| > N: bounded analytically with d = 0 (only passivity; its floor in
+  the capped choice), using
   |F S(j w)| <= prod (w_c / |w|)^order and |H_0 j w| = (2/T)|sin(w T/2)|; the sum
   converges only if the filters have relative degree >= 2 (the one-port sees
   s F v); N grows until the tail takes at most half the budget;
@@ -82,7 +89,9 @@ The statement is: K_d stable (|z| < 1), the chain strictly proper with relative
 degree >= 2 (so the implemented controller has no feed-through: the DSP adds no
 instantaneous mass and the s -> infinity condition D_K >= 0 of the continuous theory
 holds by construction), the structure LTI and passive, Re Z_s(j w) >= d(w) at every w
-up to infinity (d = 0 beyond the computed harmonics), every actuator in the box
+up to infinity (d = 0 beyond the computed harmonics; where a capped fold gave the tail
+its floor, the curve carries that floor to :data:`TAIL_FLOOR_TO_HZ`), every actuator in
+the box
 (k > 0, c > 0). "Stable" means no closed-loop pole with |z| >= 1 at the sampling
 instants (the strict inequality gives asymptotic stability).
 """
@@ -107,7 +116,8 @@ from ..uncertainty import ActuatorUncertainty
 from .passivity import _worst_on_box, box_limit
 from .report import readonly
 
-__all__ = ["SampledPassivityReport", "DeficitCheck", "sampled_passivity", "ALIAS_BUDGET",
+__all__ = ["SampledPassivityReport", "DeficitCheck", "sampled_passivity", "alias_coefficients",
+           "ALIAS_BUDGET",
            "DEFICIT_TOL"]
 
 #: largest alias radius eps (of the unit distance from 0 to -1) a fold may leave to its
@@ -123,6 +133,10 @@ _N_LINEAR = 400
 _N_HARM, _N_HARM_MAX = 6, 200
 #: alias radii tried per fold (the one asking least total damping is kept)
 _RADII = np.geomspace(1e-4, 0.9, 60)
+#: where the capped allocation gave the tail its floor, the curve carries it up to here (Hz)
+TAIL_FLOOR_TO_HZ = 1e9
+#: with a floor, radii tried as multiples of the radius with every alias at its floor
+_CAP_SCALES = np.concatenate([[1.0], np.geomspace(1.0 + 1e-3, 4.0, 20)])
 #: local maxima of the deficit refined, and the points between each one's neighbours
 _N_REFINE, _REFINE_POINTS = 8, 41
 #: a discrete controller pole with |z| >= 1 - this is unstable
@@ -206,6 +220,9 @@ class SampledPassivityReport(Result):
         The damping the structure is assumed to bring, N s/m (0: none).
     floor_above_hz : float or None
         The floor applies above this frequency (None: at every frequency).
+    floor_below_ns_per_m : float
+        The damping assumed below ``floor_above_hz`` (N s/m; 0 unless stated, e.g. the
+        0.5 N s/m tolerance of a design's floor rows).
     alias_budget : float
         The largest alias radius eps allowed (module docstring).
     alias_harmonics : int
@@ -245,6 +262,7 @@ class SampledPassivityReport(Result):
     controller: object = None
     method: str = ""
     timings: dict = field(default_factory=dict)
+    floor_below_ns_per_m: float = 0.0
 
     _plotter = "plot_deficit"
 
@@ -266,7 +284,8 @@ class SampledPassivityReport(Result):
 
     def floor(self, frequency_hz) -> np.ndarray:
         """The assumed floor at ``frequency_hz`` (Hz), N s/m."""
-        return structure_damping_floor(frequency_hz, self.floor_ns_per_m, self.floor_above_hz)
+        return structure_damping_floor(frequency_hz, self.floor_ns_per_m, self.floor_above_hz,
+                                       self.floor_below_ns_per_m)
 
     def max_deficit_ns_per_m(self, band_hz=None) -> float:
         """Largest deficit d(f) (N s/m), over ``band_hz`` (Hz) or every frequency.
@@ -453,6 +472,8 @@ class SampledPassivityReport(Result):
         f_hi = float(self.frequency_hz[self.deficit_ns_per_m > DEFICIT_TOL].max())
         floor = (f"; the assumed floor {self.floor_ns_per_m:g} N s/m"
                  + (f" above {self.floor_above_hz:g} Hz" if self.floor_above_hz else "")
+                 + (f" ({self.floor_below_ns_per_m:g} below)"
+                    if self.floor_above_hz and self.floor_below_ns_per_m else "")
                  + (" covers it (beta*_s = " if self.certified else " does not cover it "
                     "(beta*_s = ") + f"{_fmt(self.margin)})")
         return (f"as implemented on {chain}: stable on every passive structure whose "
@@ -600,8 +621,65 @@ class _Lifted:
         return wn, filt * h0 * 1j * wn
 
 
-def _deficit(lift: _Lifted, box: float, budget: float, N: int):
-    """(d_fold, d_alias (nf, nn), fund_fold, worst point, n, tail) at box scaling ``box``."""
+def _harmonics(N: int) -> np.ndarray:
+    return np.array([j for j in range(-N, N + 1) if j != 0], dtype=float)
+
+
+def _tail_per_beta(lift: _Lifted, box: float, N: int, floor: float = 0.0) -> np.ndarray:
+    """The tail's share of the distance to -1 per unit |beta| (module docstring): |p_n| <=
+    |beta| (2/T)|sin| |F| |h| with e_n >= floor + min Re Z_0 (far above the suspension
+    mode |H| falls and Re Z_0 rises with w, so w_tail bounds every |w_n| >= w_tail);
+    ``floor`` (N s/m) is the damping the tail harmonics are given (0: none)."""
+    act, unc = lift.actuator, lift.uncertainty
+    w_tail = (N + 0.5) * 2 * math.pi * lift.dsp.fs
+    ht, zt, _ = _box_bounds(np.array([w_tail]), act, unc, box)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tail = (lift.sin * _tail_sum(lift.dsp, N + 1) * float(ht[0])
+                / (float(zt[0]) + float(floor)))
+    return np.where(np.isnan(tail), np.inf, tail)
+
+
+def _tail_floor(dsp: Sampled, N: int, floor: float, above_hz, below: float) -> float:
+    """The least floor over the tail harmonics |f| >= (N + 1/2) fs (N s/m)."""
+    tf = float(structure_damping_floor((N + 0.5) * dsp.fs, floor, above_hz, below))
+    return tf if above_hz is None else min(tf, float(floor))
+
+
+def _capped_fill(pmax, zmin, cap, target):
+    """Least total alias damping with each d_n in [0, cap_n] and sum p_n / (d_n + zmin_n) <=
+    target (per fold; rows where even the caps do not reach the target give inf).
+
+    By the KKT conditions d_n = clip(sqrt(p_n / mu) - zmin_n, 0, cap_n); the sum falls as
+    mu falls, so mu is found by bisection in log space.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        at_cap = (pmax / (zmin + cap)).sum(axis=1)
+    ok = at_cap <= target * (1 + 1e-12)
+    d = np.where(ok[:, None], cap, np.inf)
+    rows = np.flatnonzero(ok & ((pmax / zmin).sum(axis=1) > target))
+    d[ok & ~np.isin(np.arange(ok.size), rows)] = 0.0
+    if rows.size:
+        p, z, c, t = pmax[rows], zmin[rows], cap[rows], target[rows]
+        lo = np.full(rows.size, -80.0)      # log mu: small mu -> d at the caps
+        hi = np.full(rows.size, 80.0)
+        for _ in range(48):
+            mid = 0.5 * (lo + hi)
+            dn = np.clip(np.sqrt(p * np.exp(-mid)[:, None]) - z, 0.0, c)
+            good = (p / (dn + z)).sum(axis=1) <= t
+            lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
+        d[rows] = np.clip(np.sqrt(p * np.exp(-lo)[:, None]) - z, 0.0, c)
+    return d
+
+
+def _deficit(lift: _Lifted, box: float, budget: float, N: int, caps=None):
+    """(d_fold, d_alias (nf, nn), fund_fold, worst point, n, tail, re-allocated folds) at
+    box scaling ``box``.
+
+    ``caps`` = (floor at the folds (nf,), floor at the aliases (nf, nn), floor of the tail
+    |n| > N): folds whose least-total allocation exceeds the floor are re-allocated with
+    every alias capped at its floor and the tail given its floor (:func:`_capped_fill`,
+    any radius below 1), when that lowers the excess.
+    """
     act, unc = lift.actuator, lift.uncertainty
     # fundamental: exact worst over the box of Re Z_a,impl
     if box > 0:
@@ -611,21 +689,21 @@ def _deficit(lift: _Lifted, box: float, budget: float, N: int):
                                    1.0)
     fund = -worst
     # alias harmonics: exact box bounds of |h_n| and Re Z_0(j w_n)
-    n = np.array([j for j in range(-N, N + 1) if j != 0], dtype=float)
+    n = _harmonics(N)
     wn, qn = lift.harmonic_q(n)
     hmax, zmin, _ = _box_bounds(wn, act, unc, box)
     pmax = np.abs(lift.beta)[:, None] * np.abs(qn) * hmax
-    # tail: |p_n| <= |beta| (2/T)|sin| |F| |h|, with d = 0 and e_n >= min Re Z_0 (far above
-    # the suspension mode |H| falls and Re Z_0 rises with w, so w_tail bounds |w| >= w_tail)
-    w_tail = (N + 0.5) * 2 * math.pi * lift.dsp.fs
-    ht, zt, _ = _box_bounds(np.array([w_tail]), act, unc, box)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tail = (np.abs(lift.beta) * lift.sin * _tail_sum(lift.dsp, N + 1)
-                * float(ht[0]) / float(zt[0]))
+    tail = np.abs(lift.beta) * _tail_per_beta(lift, box, N)
     tail = np.where(np.isnan(tail), np.inf, tail)
     # fundamental with the alias disk of radius a
     h0max, _, z0max = _box_bounds(lift.w, act, unc, box)
     p0 = np.abs(lift.beta * lift.q0) * h0max
+
+    def fundamental(a):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            df = np.where(a < 1, (fund + a * p0 + a * a * z0max) / (1 - a * a), np.inf)
+        return np.where(np.isnan(df), np.inf, np.maximum(df, 0.0))
+
     root = np.sqrt(pmax)
     tot = root.sum(axis=1)
     best = None
@@ -638,8 +716,7 @@ def _deficit(lift: _Lifted, box: float, budget: float, N: int):
             da = np.where(np.isfinite(da), da, np.inf)
             a = (pmax / (zmin + da)).sum(axis=1) + tail
             a = np.where(np.isfinite(a) & (share > 0) | (tot == 0), a, np.inf)
-            df = np.where(a < 1, (fund + a * p0 + a * a * z0max) / (1 - a * a), np.inf)
-        df = np.where(np.isnan(df), np.inf, np.maximum(df, 0.0))
+        df = fundamental(a)
         total = df + da.sum(axis=1)
         if best is None:
             best = (total, df, da)
@@ -648,14 +725,133 @@ def _deficit(lift: _Lifted, box: float, budget: float, N: int):
             best = (np.where(better, total, best[0]), np.where(better, df, best[1]),
                     np.where(better[:, None], da, best[2]))
     _, d_fold, d_alias = best
-    return d_fold, d_alias, np.maximum(fund, 0.0), arg, n, tail
+    moved = np.zeros(d_fold.shape, dtype=bool)
+    if caps is not None:
+        tail_cap = np.abs(lift.beta) * _tail_per_beta(lift, box, N, caps[2])
+        tail_cap = np.where(np.isnan(tail_cap), np.inf, tail_cap)
+        new_fold, new_alias = _reallocate(d_fold, d_alias, caps[:2], pmax, zmin, tail_cap,
+                                          fundamental)
+        moved = (new_fold != d_fold) | np.any(new_alias != d_alias, axis=1)
+        d_fold, d_alias = new_fold, new_alias
+    return d_fold, d_alias, np.maximum(fund, 0.0), arg, n, tail, moved
+
+
+def _reallocate(d_fold, d_alias, caps, pmax, zmin, tail, fundamental):
+    """Folds over the floor: the capped allocation with the least excess, then total
+    (``tail``: the tail's share with its harmonics given their floor)."""
+    cap0, cap = caps
+
+    def excess(df, da):
+        return np.maximum(np.maximum(df - cap0, 0.0), np.max(da - cap, axis=1, initial=0.0))
+
+    ex = excess(d_fold, d_alias)
+    rows = np.flatnonzero(ex > DEFICIT_TOL)
+    if not rows.size:
+        return d_fold, d_alias
+    p, z, c, t = pmax[rows], zmin[rows], cap[rows], tail[rows]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a_cap = (p / (z + c)).sum(axis=1) + t        # every alias at its floor
+    best_ex, best_tot = ex[rows], d_fold[rows] + d_alias[rows].sum(axis=1)
+    best_df, best_da = d_fold[rows].copy(), d_alias[rows].copy()
+    fund_rows = _Rows(fundamental, rows, d_fold.size)
+    for scale in _CAP_SCALES:
+        a_t = np.minimum(a_cap * scale, 1.0 - 1e-9)
+        feasible = np.isfinite(a_cap) & (a_cap < 1.0)
+        da = _capped_fill(p, z, c, np.where(feasible, a_t - t, 0.0))
+        da = np.where(feasible[:, None], da, np.inf)
+        with np.errstate(invalid="ignore"):
+            a = (p / (z + da)).sum(axis=1) + t
+        df = fund_rows(np.where(np.isfinite(da).all(axis=1), a, np.inf))
+        e = np.maximum(np.maximum(df - cap0[rows], 0.0),
+                       np.max(np.where(np.isfinite(da), da - c, np.inf), axis=1, initial=0.0))
+        tot = df + da.sum(axis=1)
+        better = (e < best_ex - DEFICIT_TOL) | ((e <= best_ex + DEFICIT_TOL) & (tot < best_tot))
+        better &= np.isfinite(e)
+        best_ex = np.where(better, e, best_ex)
+        best_tot = np.where(better, tot, best_tot)
+        best_df = np.where(better, df, best_df)
+        best_da = np.where(better[:, None], da, best_da)
+    d_fold, d_alias = d_fold.copy(), d_alias.copy()
+    d_fold[rows], d_alias[rows] = best_df, best_da
+    return d_fold, d_alias
+
+
+class _Rows:
+    """The fundamental term of :func:`_deficit` restricted to some folds."""
+
+    def __init__(self, fundamental, rows, size):
+        self.fundamental, self.rows, self.size = fundamental, rows, size
+
+    def __call__(self, a_rows):
+        a = np.full(self.size, np.inf)
+        a[self.rows] = a_rows
+        return self.fundamental(a)[self.rows]
+
+
+def alias_coefficients(frequency_hz, dsp: Sampled, actuator: ProofMassActuator,
+                       uncertainty: ActuatorUncertainty, box: float = 1.0,
+                       structure_damping_ns_per_m: float = 0.0, above_hz=None,
+                       harmonics: int = _N_HARM) -> tuple:
+    """Per unit |K_d|: the alias radius S, |p_0| bound P and max Re Z_0 at fold frequencies.
+
+    With every alias harmonic given exactly its floor (e_n = floor(|f_n|) + min Re Z_0),
+    the alias disk has radius a = |K_d(e^{j w T})| S(f) and the fold is certified
+    (module docstring) iff a < 1 and
+
+        -min Re Z_a,impl(f) + |K_d|^2 (S P + S^2 (Z + floor(f))) <= floor(f),
+
+    the row a design for the chain imposes (``alias = S P + S^2 (Z + floor)``, s^2/kg
+    times N s/m units: N s/m per kg^2). The tail beyond ``harmonics`` is bounded as in
+    the certificate, so S here is at least the certificate's for any N >= harmonics.
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+        Fold frequencies in (0, fs/2] (Hz).
+    dsp : Sampled
+    actuator : ProofMassActuator
+    uncertainty : ActuatorUncertainty
+    box : float
+        Box scaling.
+    structure_damping_ns_per_m, above_hz : float, float or None
+        The floor (as :func:`sampled_passivity`).
+    harmonics : int
+        Alias harmonics |n| <= harmonics taken explicitly (>= 1).
+
+    Returns
+    -------
+    S, P, Z, alias : numpy.ndarray
+        S in 1/kg, P in N s/m per kg, Z in N s/m, alias = S P + S^2 (Z + floor) in
+        N s/m per kg^2 (inf where the filters do not bound the tail).
+    """
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    nyq = dsp.fs / 2
+    if np.any((f <= 0) | (f > nyq * (1 + 1e-12))):
+        raise ParameterError(f"frequency_hz spans {f.min():g}-{f.max():g} Hz; allowed: fold "
+                             f"frequencies in (0, fs/2 = {nyq:g}] Hz")
+    lift = _Lifted(ct.ss([], [], [], [[1.0]], dsp.dt), dsp, actuator, uncertainty, f)
+    N = v.integer("harmonics", harmonics, 1, _N_HARM_MAX)
+    n = _harmonics(N)
+    wn, qn = lift.harmonic_q(n)
+    hmax, zmin, _ = _box_bounds(wn, actuator, uncertainty, box)
+    cap = structure_damping_floor(np.abs(wn) / (2 * math.pi), structure_damping_ns_per_m,
+                                  above_hz)
+    tail_floor = _tail_floor(dsp, N, structure_damping_ns_per_m, above_hz, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        S = ((np.abs(qn) * hmax / (cap + zmin)).sum(axis=1)
+             + _tail_per_beta(lift, box, N, tail_floor))
+    h0max, _, z0max = _box_bounds(lift.w, actuator, uncertainty, box)
+    P = np.abs(lift.q0) * h0max
+    floor0 = structure_damping_floor(f, structure_damping_ns_per_m, above_hz)
+    return S, P, z0max, S * P + S * S * (z0max + floor0)
 
 
 def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
                       uncertainty: ActuatorUncertainty | None = None,
                       structure_damping_ns_per_m: float = 0.0, above_hz: float | None = None,
                       alias_budget: float = ALIAS_BUDGET,
-                      f_lo_hz: float = 0.1) -> SampledPassivityReport:
+                      f_lo_hz: float = 0.1,
+                      floor_below_ns_per_m: float = 0.0) -> SampledPassivityReport:
     """Certificate of a controller's implemented driving-point impedance on a DSP chain.
 
     Parameters
@@ -683,6 +879,9 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
     f_lo_hz : float
         Lowest fold frequency of the grid (Hz, > 0; default 0.1). Below it the deficit
         is taken as 0 (it vanishes like f^4 as f -> 0).
+    floor_below_ns_per_m : float
+        Damping (N s/m, >= 0) the structure is assumed to bring below ``above_hz``
+        (default 0; a design's floor rows allow 0.5 N s/m there).
 
     Returns
     -------
@@ -731,6 +930,7 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
         raise ParameterError(f"a continuous controller with method = {dsp.method!r}; allowed: "
                              "method='tustin' (or pass the discrete K_d)")
     floor = v.nonnegative("structure_damping_ns_per_m", structure_damping_ns_per_m, "N s/m")
+    below = v.nonnegative("floor_below_ns_per_m", floor_below_ns_per_m, "N s/m")
     if above_hz is not None:
         above_hz = v.positive("above_hz", above_hz, "Hz")
     budget = v.in_range("alias_budget", alias_budget, 0.0, 1.0, lo_open=True, hi_open=True)
@@ -767,11 +967,17 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
                         for i in peaks]))
         lift = _Lifted(K, dsp, actuator, uncertainty, f_fold)
 
-    def curve(box):
-        d_fold, d_alias, fund, arg, n, tail = _deficit(lift, box, budget, N)
-        return d_fold, d_alias, fund, arg, n, tail
+    caps = None
+    if floor > 0 or below > 0:
+        fa = np.abs(f_fold[:, None] + _harmonics(N)[None, :] * dsp.fs)
+        caps = (structure_damping_floor(f_fold, floor, above_hz, below),
+                structure_damping_floor(fa, floor, above_hz, below),
+                _tail_floor(dsp, N, floor, above_hz, below))
 
-    d_fold, d_alias, fund, arg, n, tail = curve(1.0)
+    def curve(box):
+        return _deficit(lift, box, budget, N, caps)
+
+    d_fold, d_alias, fund, arg, n, tail, moved = curve(1.0)
     # the curve at absolute frequencies: the fold's own term, then every alias
     fs = dsp.fs
     f_all = np.concatenate([f_fold] + [np.abs(f_fold + j * fs) for j in n])
@@ -784,6 +990,13 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
         wst, _ = _worst_on_box(ke, 2 * math.pi * fa, actuator, uncertainty, 1.0)
         fund_alias.append(np.maximum(-wst, 0.0))
     fund_all = np.concatenate([fund] + fund_alias)
+    if np.any(moved):
+        # the capped folds gave the tail |n| > N its floor: the structure must bring it
+        # there too, so the curve carries the tail's floor beyond the computed harmonics
+        f_tail = np.array([(N + 0.5) * fs * (1 + 1e-9), TAIL_FLOOR_TO_HZ])
+        f_all = np.concatenate([f_all, f_tail])
+        d_all = np.concatenate([d_all, np.full(2, caps[2])])
+        fund_all = np.concatenate([fund_all, np.zeros(2)])
     order = np.argsort(f_all, kind="stable")
     f_all, d_all, fund_all = f_all[order], d_all[order], fund_all[order]
     keep = np.concatenate([[True], np.diff(f_all) > 0])
@@ -801,9 +1014,10 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
     def meets(box):
         with np.errstate(divide="ignore", invalid="ignore"):
             df, da, *_ = curve(box)
-        ok_f = np.all(df <= structure_damping_floor(f_fold, floor, above_hz) + DEFICIT_TOL)
+        ok_f = np.all(df <= structure_damping_floor(f_fold, floor, above_hz, below)
+                      + DEFICIT_TOL)
         fa = np.abs(f_fold[:, None] + n[None, :] * fs)
-        ok_a = np.all(da <= structure_damping_floor(fa, floor, above_hz) + DEFICIT_TOL)
+        ok_a = np.all(da <= structure_damping_floor(fa, floor, above_hz, below) + DEFICIT_TOL)
         return bool(ok_f and ok_a)
 
     if not k_stable or not np.all(np.isfinite(d_all)) or not meets(0.0):
@@ -815,7 +1029,9 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
         if meets(hi):
             margin = hi
         else:
-            lo = 0.0
+            # the unit box decides "certified": bisect from it when it meets the floor
+            lo = 1.0 if hi > 1.0 and meets(1.0) else 0.0
+            hi = hi if lo < hi else 1.0
             while hi - lo > 1e-3 * max(1.0, hi):
                 mid = 0.5 * (lo + hi)
                 if meets(mid):
@@ -836,4 +1052,5 @@ def sampled_passivity(controller, dsp: Sampled, *, actuator: ProofMassActuator,
         tail_bound=float(np.max(tail)) if np.size(tail) else 0.0,
         controller_stable=k_stable, relative_degree=int(dsp.relative_degree()), dsp=dsp,
         actuator=actuator, uncertainty=uncertainty, controller=K, method=method,
+        floor_below_ns_per_m=float(below) if above_hz is not None else 0.0,
         timings={"total": time.perf_counter() - t0})

@@ -180,9 +180,17 @@ def synthesize(plant, order=None, method: str = "auto", seed: int | None = 0, *,
         Design for the implementation on this DSP chain (fixed order only):
         AddedDamping and Passivity are evaluated on the implemented loop, whose
         controller is K_eff(j w) = K_d(e^{j w T}) x ZOH x delay x filters (fundamental
-        harmonic). The NLP optimizes the continuous Tustin prototype K with rows
-        K(j warp(f)) x multiplier(f), exactly K_d times the chain
-        (:mod:`hinf_casadi.synthesis.implemented`); the chain is stored as
+        harmonic, and the alias terms at every fold frequency). The NLP optimizes the
+        continuous Tustin prototype K with rows K(j warp(f)) x multiplier(f), exactly
+        K_d times the chain (:mod:`hinf_casadi.synthesis.implemented`), on the design
+        model; when an ``init=`` controller's continuous loop with it is unstable (a
+        reduced damping limit, whose prototype is not meant to run in continuous time),
+        the init is designed on the model with its measurement decoupled (only K's own
+        stability is constrained:
+        :func:`~hinf_casadi.synthesis.implemented.decoupled_design_model`), the engine's
+        own starts on the design model, and the better design is returned
+        (``Design.plant`` is the model it was made on, and gamma refers to it); the chain
+        is stored as
         ``dsp.for_design()`` (Tustin, ``fast_modes="keep"``: every pole of K is part of
         K_d) in ``Design.dsp``, which :func:`hinf_casadi.implement` applies. Allowed
         with it: objectives AddedDamping and Passivity; constraints Passivity,
@@ -241,16 +249,33 @@ def synthesize(plant, order=None, method: str = "auto", seed: int | None = 0, *,
         return fixed_order_synthesis(plant, order, seed=seed, objective=objective,
                                      constraints=constraints, **options)
     from ..exceptions import SynthesisError
+    from .implemented import decoupled_design_model, prototype_loop_stable
 
-    try:
-        d = fixed_order_synthesis(plant, order, seed=seed, objective=objective,
-                                  constraints=constraints, **options)
-    except SynthesisError as exc:
-        if getattr(exc, "best", None) is not None:
-            exc.best = dataclasses.replace(exc.best, dsp=dsp, structure_damping=_floor(
+    init = options.get("init")
+    runs = [(plant, options)]
+    if init is not None and not prototype_loop_stable(plant, init):
+        # the rows see the actuator only, and the continuous prototype loop is not the
+        # implemented one: an init outside it (a reduced damping limit) is designed on the
+        # measurement-decoupled model, where only K's own stability is constrained; the
+        # engine's own starts still run on the design model, and the better design wins
+        runs = [(decoupled_design_model(plant), options),
+                (plant, {k: val for k, val in options.items() if k != "init"})]
+    best, error = None, None
+    for p_run, opts in runs:
+        try:
+            d = fixed_order_synthesis(p_run, order, seed=seed, objective=objective,
+                                      constraints=constraints, **opts)
+        except SynthesisError as exc:
+            error = exc if error is None else error
+            continue
+        if best is None or d.requirements[0].value > best.requirements[0].value:
+            best = d
+    if best is None:
+        if getattr(error, "best", None) is not None:
+            error.best = dataclasses.replace(error.best, dsp=dsp, structure_damping=_floor(
                 objective, constraints))
-        raise
-    return dataclasses.replace(d, dsp=dsp, structure_damping=_floor(objective, constraints))
+        raise error
+    return dataclasses.replace(best, dsp=dsp, structure_damping=_floor(objective, constraints))
 
 
 def _floor(objective, constraints):

@@ -24,9 +24,19 @@ truncating poles above fs/2 would change K_d after the design), and
 
 What is covered: the fundamental harmonic of the sampled loop, at every frequency
 (also above fs/2: K_d is periodic and the multiplier decays with the filters, so the
-rows and the dense checks run to :data:`CHECK_FS_MULTIPLE` fs, at least 100 kHz).
-The alias (harmonic) terms of the sampled loop are neglected here; the sampled
-certificate of :func:`hinf_casadi.implement` is the place that bounds them.
+rows and the dense checks run to :data:`CHECK_FS_MULTIPLE` fs, at least 100 kHz), and
+the alias (harmonic) terms at every fold frequency f <= fs/2. Giving every alias
+harmonic exactly its floor, the sampled certificate
+(:func:`hinf_casadi.robust.sampled.alias_coefficients`) holds at a fold iff
+
+    Re Z_a,impl(j w) + floor(f) - alias(f) |K_d(e^{j w T})|^2 >= 0   at every box point,
+
+alias(f) = S P + S^2 (Z + floor) >= 0 from closed-form box bounds of the actuator at the
+harmonics (N s/m per kg^2; S the alias radius per unit |K_d|). The floor rows and checks
+below carry this term (:func:`alias_weight`; the tail beyond 6 harmonics is bounded as
+in the certificate, so a design that meets the rows meets the certificate's capped
+allocation). A chain whose filters have relative degree < 2 has no bounded alias terms:
+the rows keep the fundamental only and the certificate reports it not certifiable.
 
 The passivity floor
 -------------------
@@ -55,10 +65,13 @@ import numpy as np
 
 from ..lft import as_controller, controller_matrices
 from ..robust.passivity import _kjw, _worst_on_box, box_limit
+from ..robust.sampled import alias_coefficients
 from ..sampling import structure_damping_floor
 
 __all__ = ["FLOOR_TOL_NS_PER_M", "CHECK_FS_MULTIPLE", "CHECK_MIN_HZ", "prototype_rad_s",
-           "effective_response", "worst_impedance", "floor_ns_per_m", "check_grid",
+           "decoupled_design_model", "prototype_loop_stable",
+           "effective_response", "worst_impedance", "floor_ns_per_m", "alias_weight",
+           "check_grid",
            "floor_minima", "floor_margin", "band_minima", "deficit_curve"]
 
 #: Re Z_a >= -FLOOR_TOL_NS_PER_M where no structure damping is assumed (module docstring)
@@ -70,6 +83,64 @@ CHECK_MIN_HZ = 1e5
 WARP_CAP = 1e4
 #: bisection steps of beta*_s
 N_BISECT = 30
+
+
+def decoupled_design_model(plant):
+    """The design model a design for a DSP chain is made on: the measurement decoupled.
+
+    The rows of such a design (added damping and the passivity floor of the implemented
+    loop, module docstring) see only the actuator; the continuous loop of the Tustin
+    prototype K closed with the virtual structure is *not* the implemented loop (K acts
+    through K_d, the ZOH, the delay and the filters), and keeping it stable rejects good
+    sampled starts: the order-6 reduced damping limit at 10 kHz has a pole at +5.7e4
+    rad/s there, from its gain near fs/2 through the virtual structure's 1e5
+    feed-through. With such an ``init=``, :func:`hinf_casadi.synthesize` closes K with
+    the plant whose measurement sees neither the states nor the control (C2 = 0,
+    D22 = 0; y = D21 w): the closed loop is block triangular, its poles are the plant's
+    and K's, so only K's own stability is constrained, and gamma refers to this
+    decoupled loop (no performance figure). The implemented loop's guarantee is the
+    sampled certificate (:attr:`hinf_casadi.dsp.Implementation.passivity`). (The engine's
+    own starts are scaled for the coupled model: from them this model gives poorer
+    designs, so it is not the default.)
+
+    Parameters
+    ----------
+    plant : GeneralizedPlant
+
+    Returns
+    -------
+    GeneralizedPlant
+        Same inputs, outputs, actuator, virtual structure and uncertainty; ``meta``
+        gains ``"decoupled_for_dsp": True``.
+    """
+    import dataclasses
+
+    import control as ct
+
+    sys = plant.system
+    C = np.array(sys.C, dtype=float)
+    D = np.array(sys.D, dtype=float)
+    C[sys.noutputs - plant.nmeas:, :] = 0.0
+    D[sys.noutputs - plant.nmeas:, sys.ninputs - plant.ncon:] = 0.0
+    dec = ct.ss(sys.A, sys.B, C, D, inputs=list(sys.input_labels),
+                outputs=list(sys.output_labels), states=list(sys.state_labels),
+                name=sys.name)
+    return dataclasses.replace(plant, system=dec,
+                               name=f"{plant.name} (measurement decoupled for a DSP design)",
+                               meta=dict(plant.meta, decoupled_for_dsp=True))
+
+
+def prototype_loop_stable(plant, K) -> bool:
+    """Whether the continuous loop of the design model closed with K (a Tustin prototype,
+    original units) is stable: every closed-loop pole with Re < 0."""
+    from ..lft import lower_lft
+
+    try:
+        A = np.asarray(lower_lft(plant, as_controller(K, ninputs=plant.nmeas,
+                                                       noutputs=plant.ncon)).A, dtype=float)
+    except (ValueError, np.linalg.LinAlgError):
+        return False
+    return bool(A.size == 0 or np.max(np.linalg.eigvals(A).real) < 0)
 
 
 def prototype_rad_s(frequency_hz, dsp=None) -> np.ndarray:
@@ -148,6 +219,10 @@ class _Impedance:
             for p in poles:
                 m = m * (-p / (s - p))
         return m
+
+    def k_abs2(self, f):
+        """|K_d(e^{j w T})|^2 = |K(j warp(f))|^2."""
+        return np.abs(self.k_jx(prototype_rad_s(np.asarray(f, dtype=float), self.dsp))) ** 2
 
     def k_eff(self, f):
         """K_eff(j w) = K(j warp(f)) multiplier(f)."""
@@ -247,6 +322,39 @@ def floor_ns_per_m(frequency_hz, structure_damping_ns_per_m: float = 0.0,
     return np.maximum(allowed, FLOOR_TOL_NS_PER_M)
 
 
+def alias_weight(frequency_hz, actuator, uncertainty, dsp=None,
+                 structure_damping_ns_per_m: float = 0.0, above_hz: float | None = None,
+                 box: float = 1.0) -> np.ndarray:
+    """alias(f) of the floor rows (module docstring), N s/m per kg^2: 0 above fs/2, without
+    a chain, and for filters of relative degree < 2.
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+        Absolute frequencies (Hz, > 0).
+    actuator : ProofMassActuator
+    uncertainty : ActuatorUncertainty
+    dsp : Sampled, optional
+    structure_damping_ns_per_m, above_hz : float, float or None
+        The floor the structure brings (the alias harmonics are given exactly it).
+    box : float
+        Box scaling.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    out = np.zeros(f.shape)
+    if dsp is None or dsp.relative_degree() < 2:
+        return out
+    sel = (f > 0) & (f <= dsp.fs / 2)
+    if np.any(sel):
+        out[sel] = alias_coefficients(f[sel], dsp, actuator, uncertainty, box,
+                                      structure_damping_ns_per_m, above_hz)[3]
+    return out
+
+
 def _pole_hz(K) -> np.ndarray:
     A = controller_matrices(K)[0]
     lam = np.linalg.eigvals(A) if A.size else np.zeros(0)
@@ -313,13 +421,16 @@ def _refine(fun, f: np.ndarray, idx: list, iters: int = 48) -> list:
 
 def floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
                  above_hz=None, box: float = 1.0, count: int = 8, grid=None, ev=None) -> list:
-    """Refined local minima of slack(f) = worst Re Z_a,impl + floor(f) on the box scaled by
-    ``box``, lowest first: a list of (f_hz, slack, (dk, dc) in units of the box)."""
+    """Refined local minima of slack(f) = worst Re Z_a,impl + floor(f) - alias(f) |K_d|^2 on
+    the box scaled by ``box``, lowest first: a list of (f_hz, slack, (dk, dc) in units of
+    the box)."""
     ev = _Impedance(K, actuator, uncertainty, dsp) if ev is None else ev
     f = check_grid(actuator, uncertainty, dsp, ev.K, above_hz) if grid is None else grid
 
     def slack(x):
-        return ev.worst(x, box)[0] + floor_ns_per_m(x, structure_damping_ns_per_m, above_hz)
+        return (ev.worst(x, box)[0] + floor_ns_per_m(x, structure_damping_ns_per_m, above_hz)
+                - alias_weight(x, actuator, uncertainty, dsp, structure_damping_ns_per_m,
+                               above_hz, box) * ev.k_abs2(x))
 
     out = sorted(_refine(slack, f, _local_minima(slack(f), count)), key=lambda p: p[1])
     if not out:
@@ -332,7 +443,8 @@ def floor_minima(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
 
 def floor_margin(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
                  above_hz=None, cap: float = 4.0) -> tuple:
-    """beta*_s: the largest box scaling with Re Z_a,impl >= -floor(f) at every f checked.
+    """beta*_s: the largest box scaling with Re Z_a,impl - alias(f) |K_d|^2 >= -floor(f) at
+    every f checked (the alias term only on a chain, module docstring).
 
     Bisection on the dense grid plus the refined local minima of the slack at the
     bracketing scalings. Returns (beta*_s, critical frequency in Hz).
@@ -342,25 +454,33 @@ def floor_margin(K, actuator, uncertainty, dsp, structure_damping_ns_per_m=0.0,
     fl_grid = floor_ns_per_m(grid, structure_damping_ns_per_m, above_hz)
     cap = min(cap, box_limit(actuator, uncertainty) * (1 - 1e-9))
     Ke = ev.k_eff(grid)
+    k2 = ev.k_abs2(grid)
     w = 2 * math.pi * grid
+
+    def alias(x, b):
+        return alias_weight(x, actuator, uncertainty, dsp, structure_damping_ns_per_m, above_hz,
+                            b)
+
     extra = [np.zeros(0)]
-    # the worst case falls with the box scaling: only frequencies that fail at the cap
-    # can decide the bisection
+    # the worst case falls and the alias term grows with the box scaling: only frequencies
+    # that fail at the cap can decide the bisection
     if cap > 0:
-        keep = _worst_on_box(Ke, w, actuator, uncertainty, cap)[0] + fl_grid < 0
-        keep |= ev.nominal(grid) + fl_grid < 0
+        keep = (_worst_on_box(Ke, w, actuator, uncertainty, cap)[0] + fl_grid
+                - alias(grid, cap) * k2 < 0)
+        keep |= ev.nominal(grid) + fl_grid - alias(grid, 0.0) * k2 < 0
         if keep.any():
-            grid, fl_grid, Ke, w = grid[keep], fl_grid[keep], Ke[keep], w[keep]
+            grid, fl_grid, Ke, w, k2 = grid[keep], fl_grid[keep], Ke[keep], w[keep], k2[keep]
         else:
-            grid, fl_grid, Ke, w = grid[:1], fl_grid[:1], Ke[:1], w[:1]
+            grid, fl_grid, Ke, w, k2 = grid[:1], fl_grid[:1], Ke[:1], w[:1], k2[:1]
 
     def ok(b):
         y = (_worst_on_box(Ke, w, actuator, uncertainty, b)[0] if b > 0 else ev.nominal(grid)) \
-            + fl_grid
+            + fl_grid - alias(grid, b) * k2
         fmin, ymin = float(grid[int(np.argmin(y))]), float(y.min())
         if extra[0].size:
             ye = ev.worst(extra[0], b)[0] + floor_ns_per_m(extra[0], structure_damping_ns_per_m,
-                                                          above_hz)
+                                                          above_hz) \
+                - alias(extra[0], b) * ev.k_abs2(extra[0])
             if ye.min() < ymin:
                 fmin, ymin = float(extra[0][int(np.argmin(ye))]), float(ye.min())
         return ymin >= 0.0, fmin

@@ -39,6 +39,14 @@ The linear program (scipy.optimize.linprog, HiGHS) over (x, t):
   :func:`~hinf_casadi.robust.added_damping_bounds`) is added as a row wherever the
   current solution violates it, until none does. Passivity rows use the box scaled by
   1 + ``BOX_MARGIN`` so that the rechecked controller keeps a margin between grid points;
+* sampled, the **alias terms**: at fold frequencies f <= fs/2 with a positive floor,
+  Re Z_a + floor - alias(f) |K_d|^2 >= 0 (every alias harmonic given exactly its floor,
+  :func:`hinf_casadi.robust.sampled.alias_coefficients`; the row the design's NLP carries,
+  :mod:`hinf_casadi.synthesis.implemented`). The constraint is convex (|K_d|^2 is convex
+  in x) and is imposed by tangent cuts |u|^2 >= 2 Re(conj(u*) u) - |u*|^2 at the current
+  solution wherever it is violated: an outer approximation, tightened round by round;
+  the recheck's repair scaling removes what is left (the slack is concave in the
+  scaling);
 * continuous time: the feed-through D_K >= 0 (a positive added mass; D_K < 0 is an
   active negative mass, not passive at s -> infinity) and rows at w -> 0 and w -> inf.
 
@@ -114,8 +122,10 @@ from ..robust import passivity
 from ..robust.margin import refine_local_minima
 from ..robust.passivity import _worst_on_box
 from ..robust.report import readonly
+from ..robust.sampled import alias_coefficients
 from ..sampling import Sampled
 from ..uncertainty import ActuatorUncertainty
+from .implemented import _local_minima, _refine
 
 __all__ = ["DampingLimit", "LimitBasis", "damping_limit", "worst_in_band", "controller_response",
            "BOX_MARGIN", "SIGN_MARGIN", "SAMPLED_COEFFICIENT_BOUND"]
@@ -129,6 +139,9 @@ SIGN_MARGIN = 5e-3
 CUT_RTOL = 1e-5
 #: a floor violation below this (N s/m) on the recheck counts as met
 FLOOR_ATOL = 1e-6
+#: an alias term alias(f) |K_eff|^2 below this (N s/m) is rounding: the sign rows decide
+#: passivity there
+ALIAS_ATOL = 1e-9
 #: cutting-plane rounds at most
 MAX_ROUNDS = 25
 #: default bound of a sampled basis' LP coordinates (orthonormal units: N s/m of the rows)
@@ -514,7 +527,8 @@ def _sign_rows(act: _Act, f, phi, dk, dc):
     """L / m0 = z0 + a @ x (N s/m, the sign of Re Z_a, equal to it as w -> inf)."""
     w = 2 * math.pi * f
     k, c = act.kc(dk, dc)
-    a = phi.imag * ((k - act.m0 * w * w) / (act.m0 * w))[:, None] - (c / act.m0) * phi.real
+    cm = np.broadcast_to(np.asarray(c, dtype=float), f.shape)[:, None] / act.m0
+    a = phi.imag * ((k - act.m0 * w * w) / (act.m0 * w))[:, None] - cm * phi.real
     return np.broadcast_to(np.asarray(c, dtype=float), f.shape).astype(float), a
 
 
@@ -689,6 +703,7 @@ class DampingLimit(Result):
     worst_added_damping: np.ndarray = field(repr=False)
     repair_scale: float = 1.0
     timings: dict = field(default_factory=dict)
+    alias_terms: bool = True
 
     @property
     def floor_met(self) -> bool:
@@ -808,7 +823,7 @@ class DampingLimit(Result):
         B = _Basis(self.basis, None, poles=poles)
         lim = _solve(B, self.actuator, self.uncertainty, self.band_hz[0], self.band_hz[1],
                      None, self.structure_damping_ns_per_m, self.above_hz,
-                     time.perf_counter())
+                     time.perf_counter(), self.alias_terms)
         return lim.controller
 
     def reduced_limit(self, order: int, *, pole_search: int = 0) -> DampingLimit:
@@ -854,7 +869,7 @@ class DampingLimit(Result):
         B = _Basis(spec, self.dsp, poles=best)
         return _solve(B, self.actuator, self.uncertainty, self.band_hz[0], self.band_hz[1],
                       self.dsp, self.structure_damping_ns_per_m, self.above_hz,
-                      time.perf_counter())
+                      time.perf_counter(), self.alias_terms)
 
     def _reduced_sampled(self, order: int, pole_search: int = 0) -> ct.StateSpace:
         from ..sampling import tustin_prototype
@@ -865,7 +880,8 @@ class DampingLimit(Result):
     def summary(self) -> str:
         """One line: the value, the chain, the floor, the basis and the recheck."""
         where = "continuous" if self.dsp is None else (
-            f"fs {self.dsp.fs:g} Hz, delay {self.dsp.delay_samples}")
+            f"fs {self.dsp.fs:g} Hz, delay {self.dsp.delay_samples}, "
+            + ("alias terms in" if self.alias_terms else "fundamental only"))
         floor = (f"floor {self.structure_damping_ns_per_m:g} N s/m"
                  + ("" if self.above_hz is None else f" above {self.above_hz:g} Hz"))
         pm = "" if math.isnan(self.passivity_margin) else f", beta* {self.passivity_margin:.4g}"
@@ -893,9 +909,27 @@ def _worst(Kj, f, actuator, uncertainty, box=1.0):
     return _worst_on_box(Kj, 2 * math.pi * f, actuator, uncertainty, box)
 
 
-def _floor_slack(Kj, f, fl, act: _Act, actuator, uncertainty, box):
+def _alias_weight(f, dsp, actuator, uncertainty, box, d, above_hz):
+    """alias(f) / |multiplier(f)|^2 (N s/m per kg^2 per |K_eff / K_d|^2): the sampled loop's
+    alias term per unit |K_eff|^2 at fold frequencies f <= fs/2 (0 above, without a chain
+    and for filters of relative degree < 2;
+    :func:`hinf_casadi.robust.sampled.alias_coefficients`)."""
+    f = np.asarray(f, dtype=float)
+    out = np.zeros(f.shape)
+    if dsp is None or dsp.relative_degree() < 2:
+        return out
+    sel = (f > 0) & (f <= dsp.fs / 2)
+    if np.any(sel):
+        m2 = np.abs(dsp.multiplier(f[sel])) ** 2
+        out[sel] = alias_coefficients(f[sel], dsp, actuator, uncertainty, box, d,
+                                      above_hz)[3] / m2
+    return out
+
+
+def _floor_slack(Kj, f, fl, act: _Act, actuator, uncertainty, box, alias=None):
     """Per frequency: min over the box of L / m0 where the floor is 0 (the sign of Re Z_a,
-    exact at the corners), of Re Z_a + floor where it is positive; and the worst point."""
+    exact at the corners), of Re Z_a + floor - alias |K_eff|^2 where it is positive; and
+    the worst point."""
     w = 2 * math.pi * f
     out = np.empty(f.shape)
     pts = np.zeros(f.shape + (2,))
@@ -913,8 +947,33 @@ def _floor_slack(Kj, f, fl, act: _Act, actuator, uncertainty, box):
     if np.any(pos):
         wst, arg = _worst_on_box(Kj[pos], w[pos], actuator, uncertainty, box)
         out[pos] = wst + fl[pos]
+        if alias is not None:
+            out[pos] -= alias[pos] * np.abs(Kj[pos]) ** 2
         pts[pos] = arg
     return out, pts
+
+
+def _alias_slack(u, f, fl, alias, act: _Act, actuator, uncertainty, box, mask=True):
+    """The alias row's slack at the box point of the worst Re Z_a, and that point.
+
+    Re Z_a + floor - alias |u|^2 where the floor is positive (N s/m); where it is 0 the
+    same row times |P|^2 / (m0^2 w^4) > 0, L / m0 - alias |u|^2 |P|^2 / (m0^2 w^4) (the
+    sign form: its K = 0 value is c, not the vanishing Re Z_a of K = 0 near DC). 1 (no
+    constraint) where the term is below ALIAS_ATOL or there is no alias term (with
+    ``mask``).
+    """
+    worst, pts = _worst(u, f, actuator, uncertainty, box)
+    term = alias * np.abs(u) ** 2
+    out = worst + fl - term
+    zero = fl == 0.0
+    if np.any(zero):
+        w = 2 * math.pi * f[zero]
+        k, c = act.kc(pts[zero, 0], pts[zero, 1])
+        uz = u[zero]
+        P2 = (k - act.m0 * w * w) ** 2 + (c * w) ** 2
+        L = (uz.imag * (k - act.m0 * w * w) / w + (act.m0 - uz.real) * c) / act.m0
+        out[zero] = L - term[zero] * P2 / (act.m0 ** 2 * w ** 4)
+    return (np.where(term > ALIAS_ATOL, out, 1.0) if mask else out), pts
 
 
 def _refined_minima(fun, f_grid, n_refine=24):
@@ -924,6 +983,13 @@ def _refined_minima(fun, f_grid, n_refine=24):
     return [(om / (2 * math.pi), val) for _, val, om, _ in refine_local_minima(
         vals, w, lambda x: float(fun(np.array([math.exp(x) / (2 * math.pi)]))[0]),
         n_refine=n_refine, xatol=1e-10)]
+
+
+def _refined_minima_batch(fun, f_grid, n_refine=64):
+    """The lowest local minima of fun over f_grid (Hz), refined together by a vectorized
+    golden-section search in log f between their neighbours (one call of fun per step, for
+    the costly alias slack): [(f, value)]."""
+    return _refine(fun, f_grid, _local_minima(fun(f_grid), n_refine))
 
 
 def _minimum(fun, f_grid, n_refine=24):
@@ -1172,7 +1238,7 @@ def _base_grid(basis: _Basis, f1, f2, dsp, density):
 def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
                   band_hz=DAMPING_BAND_HZ, *, dsp: Sampled | None = None,
                   structure_damping_ns_per_m: float = 0.0, above_hz: float | None = None,
-                  basis: LimitBasis | None = None) -> DampingLimit:
+                  basis: LimitBasis | None = None, alias_terms: bool = True) -> DampingLimit:
     """The most worst-case added damping found over a band, passive (or above a floor).
 
     Solves the linear program of the module docstring over a stable basis: maximize
@@ -1204,6 +1270,12 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
     basis : LimitBasis or None
         The stable basis (default :class:`LimitBasis()`: 121 functions in continuous
         time).
+    alias_terms : bool
+        Sampled: also impose the alias rows (module docstring), so that the controller's
+        harmonic certificate (:func:`hinf_casadi.robust.sampled_passivity`) meets the
+        floor (default). False: the fundamental harmonic only, the estimate of the
+        issue's table (a controller whose certificate may need far more than the floor
+        near fs/2).
 
     Returns
     -------
@@ -1253,10 +1325,14 @@ def damping_limit(actuator: ProofMassActuator, uncertainty: ActuatorUncertainty,
             f"uncertainty = ({uncertainty.stiffness!r} N/m, {uncertainty.damping!r} N s/m); "
             f"allowed: k_e < k0 / {1 + BOX_MARGIN:g} and c_e < c0 / {1 + BOX_MARGIN:g} "
             "(every actuator of the box, with the LP's margin, has k > 0 and c > 0)")
-    return _solve(_Basis(basis, dsp), actuator, uncertainty, f1, f2, dsp, d, above_hz, t0)
+    if not isinstance(alias_terms, bool):
+        raise ParameterError(f"alias_terms = {alias_terms!r}; allowed: True or False")
+    return _solve(_Basis(basis, dsp), actuator, uncertainty, f1, f2, dsp, d, above_hz, t0,
+                  alias_terms)
 
 
-def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> DampingLimit:
+def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0,
+           alias_terms: bool = True) -> DampingLimit:
     """The cutting-plane LP of the module docstring over the basis B, and the recheck."""
     basis = B.spec
     act = _act(actuator, uncertainty)
@@ -1288,6 +1364,37 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
                 z0, a = _rez_rows(act, f[pos], phi[pos], pts[pos, 0], pts[pos, 1])
                 rows.add(z0, a, fl[pos], 0.0)
 
+    def alias_w(f, box):
+        if not alias_terms:
+            return np.zeros(np.shape(f))
+        return _alias_weight(f, dsp, actuator, uncertainty, box, d, above_hz)
+
+    def alias_of(f):
+        return alias_w(f, box_p)
+
+    def add_alias_cuts(f, pts, x):
+        """Tangent cuts of Re Z_a + floor - alias |K_eff|^2 >= 0 at the current x (|u|^2 >=
+        2 Re(conj(u*) u) - |u*|^2: an outer approximation of the convex constraint)."""
+        al = alias_of(f)
+        sel = al > 0
+        if not np.any(sel):
+            return 0
+        f, pts, al = f[sel], pts[sel], al[sel]
+        phi = B.response(f)
+        u = phi @ x
+        fl = _floor(f, d, above_hz)
+        zero = fl == 0.0
+        z0, a = _rez_rows(act, f, phi, pts[:, 0], pts[:, 1])
+        if np.any(zero):    # the sign form (see _alias_slack)
+            w = 2 * math.pi * f[zero]
+            k, c = act.kc(pts[zero, 0], pts[zero, 1])
+            al[zero] = al[zero] * ((k - act.m0 * w * w) ** 2 + (c * w) ** 2) / (act.m0 ** 2
+                                                                              * w ** 4)
+            z0[zero], a[zero] = _sign_rows(act, f[zero], phi[zero], pts[zero, 0], pts[zero, 1])
+        a = a - 2.0 * al[:, None] * (np.conj(u)[:, None] * phi).real
+        rows.add(z0, a, fl + al * np.abs(u) ** 2, 0.0)
+        return int(sel.sum())
+
     add_floor_rows(fa)
     for dk, dc in _corners(1.0) + [(0.0, 0.0)]:
         z0, a = _rez_rows(act, fb, phib, dk, dc)
@@ -1301,6 +1408,7 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
     lp = _LP(nb, nonneg, basis.bound_for(dsp), basis.rcond)
     phia = B.response(fa)
     fl_dense = _floor(fa_dense, d, above_hz)
+    alias_a, alias_dense = alias_of(fa), alias_of(fa_dense)
     x = t = None
     for n_rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (n_rounds is reported)
         A_ub, b_ub = rows.matrices()
@@ -1323,35 +1431,67 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
         # floor cuts on the LP grid (positive floor: worst box point)
         pos = floor_a > 0
         if np.any(pos):
-            wa, aa = _worst(phia[pos] @ x, fa[pos], actuator, uncertainty, box_p)
+            ua = phia[pos] @ x
+            wa, aa = _worst(ua, fa[pos], actuator, uncertainty, box_p)
             badp = wa < -floor_a[pos] - tol_cut
             if np.any(badp):
                 fsel = fa[pos][badp]
                 add_floor_rows(fsel, pts=aa[badp])
                 added += int(badp.sum())
+        # alias cuts at every fold frequency (the sign form where the floor is 0)
+        fold = alias_a > 0
+        if np.any(fold):
+            sa, pa = _alias_slack(phia[fold] @ x, fa[fold], floor_a[fold], alias_a[fold], act,
+                                  actuator, uncertainty, box_p)
+            if np.any(sa < -tol_cut):
+                added += add_alias_cuts(fa[fold][sa < -tol_cut], pa[sa < -tol_cut], x)
+        fold_d = alias_dense > 0
+        if np.any(fold_d):
+            sd, pd = _alias_slack(B.evaluate(x, fa_dense[fold_d]), fa_dense[fold_d],
+                                  fl_dense[fold_d], alias_dense[fold_d], act, actuator,
+                                  uncertainty, box_p)
+            if np.any(sd < -tol_floor):
+                added += add_alias_cuts(fa_dense[fold_d][sd < -tol_floor],
+                                        pd[sd < -tol_floor], x)
         # the denser grid: frequencies where the floor fails are added to the LP's grid
         sl_d, ad_ = _floor_slack(B.evaluate(x, fa_dense), fa_dense, fl_dense, act, actuator,
-                                 uncertainty, box_p)
+                                 uncertainty, box_p, alias_dense)
         badd = sl_d < -tol_floor
         if np.any(badd):
             fnew = fa_dense[badd]
             add_floor_rows(fnew)
             add_floor_rows(fnew, pts=ad_[badd])
+            add_alias_cuts(fnew, ad_[badd], x)
             added += int(badd.sum())
         elif not added:
             # between the dense points: the refined local minima of the floor slack
             def basis_slack(f, x=x):
                 return _floor_slack(B.evaluate(x, f), f, _floor(f, d, above_hz), act,
-                                    actuator, uncertainty, box_p)[0]
+                                    actuator, uncertainty, box_p, alias_of(f))[0]
 
-            fnew = np.array([fm for fm, val in _refined_minima(basis_slack, fa_dense, 64)
+            def basis_alias_slack(f, x=x):
+                return _alias_slack(B.evaluate(x, f), f, _floor(f, d, above_hz), alias_of(f),
+                                    act, actuator, uncertainty, box_p)[0]
+
+            # (sampled: the vectorized refinement, one call of the alias weight per step)
+            refine = _refined_minima if dsp is None else _refined_minima_batch
+            fnew = np.array([fm for fm, val in refine(basis_slack, fa_dense, 64)
                              if val < -tol_floor])
+            f_fold_d = fa_dense[alias_dense > 0]
+            fal = np.array([fm for fm, val in _refined_minima_batch(basis_alias_slack, f_fold_d)
+                            if val < -tol_floor]) if f_fold_d.size else np.zeros(0)
+            if fal.size:
+                fal = np.unique(np.concatenate([fal * (1 + r) for r in (-1e-3, 0, 1e-3)]))
+                added += add_alias_cuts(fal, _alias_slack(
+                    B.evaluate(x, fal), fal, _floor(fal, d, above_hz), alias_of(fal), act,
+                    actuator, uncertainty, box_p)[1], x)
             if fnew.size:
                 fnew = np.unique(np.concatenate([fnew * (1 + r) for r in (-1e-3, 0, 1e-3)]))
                 _, pts_new = _floor_slack(B.evaluate(x, fnew), fnew, _floor(fnew, d, above_hz),
                                           act, actuator, uncertainty, box_p)
                 add_floor_rows(fnew)
                 add_floor_rows(fnew, pts=pts_new)
+                add_alias_cuts(fnew, pts_new, x)
                 added += int(fnew.size)
         if not added:
             break
@@ -1380,11 +1520,19 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
         kj = resp(f) if kj is None else kj
         return _worst(kj, f, actuator, uncertainty, 1.0)[0] + _floor(f, d, above_hz)
 
+    def alias_slack(f, kj=None):
+        """The alias row's slack on the unit box (:func:`_alias_slack`)."""
+        kj = resp(f) if kj is None else kj
+        return _alias_slack(kj, f, _floor(f, d, above_hz), alias_w(f, 1.0), act, actuator,
+                            uncertainty, 1.0)[0]
+
+    f_fold = f_chk[f_chk <= dsp.fs / 2] if dsp is not None else f_chk[:0]
     scale = 1.0
     for _ in range(16):
         worst_found = None
-        for fun in (sign_slack, reza_slack):
-            mins = _refined_minima(fun, f_chk, n_refine=64)
+        for fun, grid in ((sign_slack, f_chk), (reza_slack, f_chk), (alias_slack, f_fold)):
+            refine = _refined_minima_batch if fun is alias_slack else _refined_minima
+            mins = refine(fun, grid, n_refine=64) if grid.size else []
             fm, sm = min(mins, key=lambda m: m[1]) if mins else (f_chk[0], 0.0)
             if sm < 0.0:
                 worst_found = (fun, fm, sm)
@@ -1400,7 +1548,12 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
             if s_sign >= 0.0:
                 break  # L >= 0 on the larger box: a rounding-level Re Z_a, nothing to repair
             fun, smin = sign_slack, s_sign
-        s0 = float(fun(f0, np.zeros(1, dtype=complex))[0])
+        # the slack of K = 0 (the alias term vanishes with K; in the sign form it is c)
+        k0 = np.zeros(1, dtype=complex)
+        s0 = float(fun(f0, k0)[0])
+        if fun is alias_slack:
+            s0 = float(_alias_slack(k0, f0, _floor(f0, d, above_hz), np.zeros(1), act,
+                                    actuator, uncertainty, 1.0, mask=False)[0])
         lam = s0 / (s0 - smin) * (1.0 - 1e-9)
         scale *= lam
         A_, B_, C_, D_ = controller_matrices(K)
@@ -1412,7 +1565,7 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
         return _worst(resp(f), f, actuator, uncertainty, 1.0)[0]
 
     def slack(f):
-        return worst_curve(f) + _floor(f, d, above_hz)
+        return worst_curve(f) + _floor(f, d, above_hz) - alias_w(f, 1.0) * np.abs(resp(f)) ** 2
 
     slack_min, f_crit = _minimum(slack, f_chk)
     curve = worst_curve(f_chk)
@@ -1428,8 +1581,11 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
         beta = math.nan
         method = ("LP (HiGHS) over a discrete basis (FIR + sections with poles e^{s_p T}), "
                   "fundamental harmonic K_eff = K_d(e^{jwT}) x ZOH x delay x filters up to "
-                  f"{basis.n_images} fs; box by corners and cutting planes; recheck: exact "
-                  "box minimum per frequency on a 4x denser grid with Brent refinement")
+                  f"{basis.n_images} fs; "
+                  + ("alias terms by tangent cuts (every alias at its floor); " if alias_terms
+                     else "alias terms neglected (fundamental only); ")
+                  + "box by corners and cutting planes; recheck: exact box minimum per "
+                  "frequency on a 4x denser grid with Brent refinement")
     t_end = time.perf_counter()
     return DampingLimit(
         ns_per_m=value, controller=K, method=method, lp_value=float(t), band_hz=(f1, f2),
@@ -1439,4 +1595,5 @@ def _solve(B: _Basis, actuator, uncertainty, f1, f2, dsp, d, above_hz, t0) -> Da
         feedthrough_kg=float(controller_matrices(K)[3][0, 0]), basis=basis, n_basis=nb,
         n_rounds=n_rounds, n_rows=int(rows.matrices()[0].shape[0]),
         frequency_hz=readonly(f_chk), worst_added_damping=readonly(curve), repair_scale=scale,
-        timings={"lp": t_lp, "recheck": t_end - t_re, "total": t_end - t0})
+        timings={"lp": t_lp, "recheck": t_end - t_re, "total": t_end - t0},
+        alias_terms=bool(alias_terms and dsp is not None))

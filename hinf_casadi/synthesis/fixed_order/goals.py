@@ -44,8 +44,10 @@ in place of K(j w) (each sample carries the scaled prototype frequency and the
 multiplier, :data:`IMPL_DMP_SLOT` numbers), exactly the fundamental harmonic of the
 DSP's K_d(e^{j w T}) times the chain; with ``GoalSpec.floor`` the passivity block is
 one row per (frequency, box point) sample, (Re Z_a,impl(j w; beta dk, beta dc) +
-floor(f)) / dref >= 0 (:data:`FLOOR_SLOT` numbers), refined where the exact worst
-case lies, as the damping rows.
+floor(f) - alias(f) |K(j w_proto)|^2) / dref >= 0 (:data:`FLOOR_SLOT` numbers), refined
+where the exact worst case lies, as the damping rows; alias(f) >= 0 is the sampled
+loop's alias term at fold frequencies (0 above fs/2 and without a chain;
+:func:`hinf_casadi.synthesis.implemented.alias_weight`).
 
 K in the NLP is the scaled controller K~; the original one is
 K(j w) = g K~(j w / w0) with g = S_u / S_y (:class:`~hinf_casadi.PlantScaling`).
@@ -76,8 +78,8 @@ RS_SLOT = 7
 #: lower bound of 1 - D22 D_K (scaled units) in requirement designs: a well-posed loop
 WELL_POSED = 0.1
 #: data of one passivity-floor sample: scaled w, scaled prototype w, Re/Im of the chain's
-#: multiplier, (dk, dc) in units of the beta-scaled box, floor / dref
-FLOOR_SLOT = 7
+#: multiplier, (dk, dc) in units of the beta-scaled box, floor / dref, alias / dref
+FLOOR_SLOT = 8
 #: data of one implemented added-damping pair: scaled w, scaled prototype w, Re/Im of the
 #: multiplier, dk, dc
 IMPL_DMP_SLOT = 6
@@ -208,22 +210,26 @@ def damping_row(st, theta, wl, bl, w_scaled, dk, dc, d, act):
     return (re_z - d) / act["dref"]
 
 
-def _impl_re_z(st, theta, wl, bl, slot, k, c, act):
-    """Re Z_a(j w) with K_eff = K(j w_proto) M (slot: w~, w~_proto, Re M, Im M, ...)."""
+def _impl_re_z(st, theta, wl, bl, slot, k, c, act, with_k=False):
+    """Re Z_a(j w) with K_eff = K(j w_proto) M (slot: w~, w~_proto, Re M, Im M, ...);
+    with ``with_k`` also (Re K, Im K) at the prototype frequency."""
     kr, ki = _k_orig(st, theta, wl, bl, slot[1], act)
     er, ei = kr * slot[2] - ki * slot[3], kr * slot[3] + ki * slot[2]
     w = act["w0"] * slot[0]
     m0 = act["m0"]
     w2 = w * w
-    return m0 * w2 * w2 * _L(er, ei, w, k, c, m0) / ((k - m0 * w2) ** 2 + w2 * c * c)
+    re_z = m0 * w2 * w2 * _L(er, ei, w, k, c, m0) / ((k - m0 * w2) ** 2 + w2 * c * c)
+    return (re_z, kr, ki) if with_k else re_z
 
 
 def floor_row(st, theta, wl, bl, slot, beta, act):
-    """(Re Z_a,impl(j w; beta dk, beta dc) + floor) / dref >= 0 at one sample
-    (:data:`FLOOR_SLOT` numbers: w~, w~_proto, Re M, Im M, dk, dc, floor / dref)."""
+    """(Re Z_a,impl(j w; beta dk, beta dc) + floor - alias |K|^2) / dref >= 0 at one sample
+    (:data:`FLOOR_SLOT` numbers: w~, w~_proto, Re M, Im M, dk, dc, floor / dref,
+    alias / dref)."""
     k = act["k0"] + beta * slot[4] * act["ke_pas"]
     c = act["c0"] + beta * slot[5] * act["ce_pas"]
-    return _impl_re_z(st, theta, wl, bl, slot, k, c, act) / act["dref"] + slot[6]
+    re_z, kr, ki = _impl_re_z(st, theta, wl, bl, slot, k, c, act, with_k=True)
+    return re_z / act["dref"] + slot[6] - slot[7] * (kr * kr + ki * ki)
 
 
 def impl_damping_row(st, theta, wl, bl, slot, d, act):

@@ -609,6 +609,8 @@ class FixedOrderNLP:
                                                               self.key.st.ncon, order="F"))
         M = np.asarray(Mv, dtype=float).reshape(self.r1, self.r2, order="F")
         A = Af + Bt @ M @ Ct
+        if N == 0:          # no closed-loop state depends on theta (e.g. a decoupled plant)
+            return -math.inf, np.zeros(self.ntheta)
         with np.errstate(all="ignore"):
             lam, V = np.linalg.eig(A)
         if not np.all(np.isfinite(lam)):

@@ -306,9 +306,17 @@ class Targets:
                 float(m.real), float(m.imag), float(dk), float(dc)]
 
     def floor_slot(self, f_hz, dk: float, dc: float) -> list:
-        """A passivity-floor sample: :meth:`slot` + floor / dref (tightened)."""
-        fl = float(self.pas.floor_ns_per_m([f_hz])[0]) * (1 - TIGHTEN)
-        return self.slot(f_hz, dk, dc) + [fl / self.act[ACT_FIELDS.index("dref")]]
+        """A passivity-floor sample: :meth:`slot` + floor / dref (tightened) + alias / dref
+        (the sampled loop's alias term at fold frequencies, at the requirement's box)."""
+        from ..implemented import alias_weight
+
+        pas = self.pas
+        fl = float(pas.floor_ns_per_m([f_hz])[0]) * (1 - TIGHTEN)
+        box = pas.margin if self.spec.objective != "passivity" else 1.0
+        alias = float(alias_weight([f_hz], self.plant.actuator, self.pas_box, self.dsp,
+                                   pas.structure_damping_ns_per_m, pas.above_hz, box)[0])
+        dref = self.act[ACT_FIELDS.index("dref")]
+        return self.slot(f_hz, dk, dc) + [fl / dref, alias * (1 + TIGHTEN) / dref]
 
     def floor_frequencies(self) -> np.ndarray:
         """Floor sample frequencies (Hz): the actuator's box modes, a log grid to fs/2 (or
@@ -324,7 +332,8 @@ class Targets:
             return np.sort(np.concatenate([lo, modes]))
         nyq = self.dsp.fs / 2
         near = np.geomspace(modes[0] / 3.0, modes[2] * 3.0, 12)
-        low = np.geomspace(fa / 50.0, nyq * 0.98, N_FLOOR_LOW - 12 - 3)
+        low = np.concatenate([np.geomspace(fa / 50.0, nyq * 0.98, N_FLOOR_LOW - 12 - 3 - 4),
+                              nyq * np.array([0.99, 0.995, 0.999, 1.0])])
         high = np.geomspace(nyq * 1.02, FLOOR_FS_MULTIPLE * self.dsp.fs, N_FLOOR_HIGH)
         # keep away from (m + 1/2) fs, where the prototype's frequency is infinite
         ph = np.mod(high / self.dsp.fs - 0.5, 1.0)
