@@ -42,10 +42,10 @@ the rows' 0.5 below); ``start_engine_check`` in the JSON holds the start's own f
 band value, certificate and the largest real part of its continuous prototype loop with the
 design model (a start with an unstable one is designed on the decoupled model).
 
-Measured 2026-12-22 (``dsp_design.md``, two runs merged, the floor rows with the alias
+Measured 2026-12-22 (``dsp_design.md``, runs merged, the floor rows with the alias
 terms): engine starts 14.46 / 19.97 / 20.01 N s/m at orders 2 / 4 / 6 (10 kHz); limit
-starts at order 6: 40.75 N s/m at 10 kHz (limit 66.82) and 38.66 at 20 kHz (limit 94.96);
-every design certified for its floor.
+starts at order 6: 40.75 N s/m at 10 kHz (limit 66.82) and, with ``--pole-search 300``,
+64.81 at 20 kHz (limit 94.96); every design certified for its floor.
 
 Timing: one untimed warm-up design per order (it compiles the NLP of that structure
 into the disk cache), then the timed designs (wall time of ``synthesize``, seeded,

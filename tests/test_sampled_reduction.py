@@ -124,5 +124,7 @@ def test_pole_search_never_loses_and_keeps_the_floor(lim_d):
     assert lm._screen_value(lim_d, found) >= lm._screen_value(lim_d, start) - 1e-9
     red = lim_d.reduced_limit(2, pole_search=12)
     assert red.floor_met and np.all(np.abs(np.linalg.eigvals(red.controller.A)) < 1.0)
+    # on the rechecked value (with the alias rows) the search never loses to the fitted set
+    assert red.ns_per_m >= lim_d.reduced_limit(2).ns_per_m * (1 - 1e-9)
     with pytest.raises(hc.ParameterError, match="pole_search"):
         lim_d.reduced_limit(2, pole_search=-1)

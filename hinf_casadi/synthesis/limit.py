@@ -841,7 +841,9 @@ class DampingLimit(Result):
             0 (default): the best fitted pole subset. > 0: then at most this many
             evaluations of a Nelder-Mead search over the poles (radius and angle of each
             pair, each real pole), each scored by the coarse LP over the residues (convex
-            for fixed poles); the best set is refit. About 0.2-0.5 s per evaluation.
+            for fixed poles, fundamental harmonic only); the searched set and the fitted one
+            are both refit (with the alias rows) and the better refit is returned. About
+            0.2-0.5 s per evaluation.
 
         Returns
         -------
@@ -859,17 +861,25 @@ class DampingLimit(Result):
         pole_search = v.integer("pole_search", pole_search, 0, 100000)
         poles = _fit_pole_sets(self, order)
         best = max(poles, key=lambda z: _screen_value(self, z)) if poles else np.zeros(0)
+        sets = [best]
         if pole_search and best.size:
-            best = _search_poles(self, best, pole_search)
+            # the screen has no alias rows: the searched set is refit next to the fitted one,
+            # and the better refit is kept (the search never loses on the rechecked value)
+            sets.insert(0, _search_poles(self, best, pole_search))
         from dataclasses import replace
 
         spec = replace(self.basis, points_per_decade=min(self.basis.points_per_decade,
                                                          REFIT_POINTS_PER_DECADE),
                        n_images=min(self.basis.n_images, REFIT_IMAGES))
-        B = _Basis(spec, self.dsp, poles=best)
-        return _solve(B, self.actuator, self.uncertainty, self.band_hz[0], self.band_hz[1],
-                      self.dsp, self.structure_damping_ns_per_m, self.above_hz,
-                      time.perf_counter(), self.alias_terms)
+        out = None
+        for z in sets:
+            lim = _solve(_Basis(spec, self.dsp, poles=z), self.actuator, self.uncertainty,
+                         self.band_hz[0], self.band_hz[1], self.dsp,
+                         self.structure_damping_ns_per_m, self.above_hz, time.perf_counter(),
+                         self.alias_terms)
+            if out is None or (lim.floor_met and lim.ns_per_m > out.ns_per_m):
+                out = lim
+        return out
 
     def _reduced_sampled(self, order: int, pole_search: int = 0) -> ct.StateSpace:
         from ..sampling import tustin_prototype
