@@ -68,7 +68,9 @@ import control as ct
 import numpy as np
 
 import hinf_casadi as hc
+from hinf_casadi.lft import lower_lft
 from hinf_casadi.synthesis import LimitBasis
+from hinf_casadi.synthesis.implemented import band_minima, floor_margin
 
 CASES = {"10k": (10e3, 2500.0, 60.0, 66.1), "20k": (20e3, 5000.0, 150.0, 175.4)}
 BAND = (100.0, 1000.0)
@@ -230,8 +232,6 @@ def main(argv=None) -> int:
                     init = hc.sampling.tustin_prototype(red.controller, chains[c])
                     t_start = time.perf_counter() - t0
                     # the engine's own check of the start (its floor margin and band value)
-                    from hinf_casadi.lft import lower_lft
-                    from hinf_casadi.synthesis.implemented import band_minima, floor_margin
                     ch = chains[c].for_design()
                     rep0 = hc.robust.sampled_passivity(
                         init, ch, actuator=act, uncertainty=unc,

@@ -117,8 +117,7 @@ from .passivity import _worst_on_box, box_limit
 from .report import readonly
 
 __all__ = ["SampledPassivityReport", "DeficitCheck", "sampled_passivity", "alias_coefficients",
-           "ALIAS_BUDGET",
-           "DEFICIT_TOL"]
+           "ALIAS_BUDGET", "DEFICIT_TOL"]
 
 #: largest alias radius eps (of the unit distance from 0 to -1) a fold may leave to its
 #: alias harmonics; the radius asking the least total damping is chosen below it
@@ -699,9 +698,11 @@ def _deficit(lift: _Lifted, box: float, budget: float, N: int, caps=None):
     h0max, _, z0max = _box_bounds(lift.w, act, unc, box)
     p0 = np.abs(lift.beta * lift.q0) * h0max
 
-    def fundamental(a):
+    def fundamental(a, rows=slice(None)):
+        """d_0 of the folds ``rows`` with an alias disk of radius a (one per fold)."""
         with np.errstate(divide="ignore", invalid="ignore"):
-            df = np.where(a < 1, (fund + a * p0 + a * a * z0max) / (1 - a * a), np.inf)
+            df = np.where(a < 1, (fund[rows] + a * p0[rows] + a * a * z0max[rows])
+                          / (1 - a * a), np.inf)
         return np.where(np.isnan(df), np.inf, np.maximum(df, 0.0))
 
     root = np.sqrt(pmax)
@@ -753,7 +754,6 @@ def _reallocate(d_fold, d_alias, caps, pmax, zmin, tail, fundamental):
         a_cap = (p / (z + c)).sum(axis=1) + t        # every alias at its floor
     best_ex, best_tot = ex[rows], d_fold[rows] + d_alias[rows].sum(axis=1)
     best_df, best_da = d_fold[rows].copy(), d_alias[rows].copy()
-    fund_rows = _Rows(fundamental, rows, d_fold.size)
     for scale in _CAP_SCALES:
         a_t = np.minimum(a_cap * scale, 1.0 - 1e-9)
         feasible = np.isfinite(a_cap) & (a_cap < 1.0)
@@ -761,7 +761,7 @@ def _reallocate(d_fold, d_alias, caps, pmax, zmin, tail, fundamental):
         da = np.where(feasible[:, None], da, np.inf)
         with np.errstate(invalid="ignore"):
             a = (p / (z + da)).sum(axis=1) + t
-        df = fund_rows(np.where(np.isfinite(da).all(axis=1), a, np.inf))
+        df = fundamental(np.where(np.isfinite(da).all(axis=1), a, np.inf), rows)
         e = np.maximum(np.maximum(df - cap0[rows], 0.0),
                        np.max(np.where(np.isfinite(da), da - c, np.inf), axis=1, initial=0.0))
         tot = df + da.sum(axis=1)
@@ -774,18 +774,6 @@ def _reallocate(d_fold, d_alias, caps, pmax, zmin, tail, fundamental):
     d_fold, d_alias = d_fold.copy(), d_alias.copy()
     d_fold[rows], d_alias[rows] = best_df, best_da
     return d_fold, d_alias
-
-
-class _Rows:
-    """The fundamental term of :func:`_deficit` restricted to some folds."""
-
-    def __init__(self, fundamental, rows, size):
-        self.fundamental, self.rows, self.size = fundamental, rows, size
-
-    def __call__(self, a_rows):
-        a = np.full(self.size, np.inf)
-        a[self.rows] = a_rows
-        return self.fundamental(a)[self.rows]
 
 
 def alias_coefficients(frequency_hz, dsp: Sampled, actuator: ProofMassActuator,

@@ -122,10 +122,9 @@ from ..robust import passivity
 from ..robust.margin import refine_local_minima
 from ..robust.passivity import _worst_on_box
 from ..robust.report import readonly
-from ..robust.sampled import alias_coefficients
 from ..sampling import Sampled
 from ..uncertainty import ActuatorUncertainty
-from .implemented import _local_minima, _refine
+from .implemented import _local_minima, _refine, alias_weight
 
 __all__ = ["DampingLimit", "LimitBasis", "damping_limit", "worst_in_band", "controller_response",
            "BOX_MARGIN", "SIGN_MARGIN", "SAMPLED_COEFFICIENT_BOUND"]
@@ -923,16 +922,12 @@ def _alias_weight(f, dsp, actuator, uncertainty, box, d, above_hz):
     """alias(f) / |multiplier(f)|^2 (N s/m per kg^2 per |K_eff / K_d|^2): the sampled loop's
     alias term per unit |K_eff|^2 at fold frequencies f <= fs/2 (0 above, without a chain
     and for filters of relative degree < 2;
-    :func:`hinf_casadi.robust.sampled.alias_coefficients`)."""
+    :func:`hinf_casadi.synthesis.implemented.alias_weight`)."""
     f = np.asarray(f, dtype=float)
-    out = np.zeros(f.shape)
-    if dsp is None or dsp.relative_degree() < 2:
-        return out
-    sel = (f > 0) & (f <= dsp.fs / 2)
+    out = alias_weight(f, actuator, uncertainty, dsp, d, above_hz, box).reshape(f.shape)
+    sel = out > 0
     if np.any(sel):
-        m2 = np.abs(dsp.multiplier(f[sel])) ** 2
-        out[sel] = alias_coefficients(f[sel], dsp, actuator, uncertainty, box, d,
-                                      above_hz)[3] / m2
+        out[sel] /= np.abs(dsp.multiplier(f[sel])) ** 2
     return out
 
 

@@ -305,16 +305,22 @@ class Targets:
         return [2 * math.pi * f[0] / w0, float(prototype_rad_s(f, self.dsp)[0]) / w0,
                 float(m.real), float(m.imag), float(dk), float(dc)]
 
-    def floor_slot(self, f_hz, dk: float, dc: float) -> list:
-        """A passivity-floor sample: :meth:`slot` + floor / dref (tightened) + alias / dref
-        (the sampled loop's alias term at fold frequencies, at the requirement's box)."""
+    def floor_alias(self, f_hz) -> np.ndarray:
+        """The sampled loop's alias term (N s/m per kg^2) at the floor samples ``f_hz``, on
+        the requirement's box (0 above fs/2 and without a chain)."""
         from ..implemented import alias_weight
 
         pas = self.pas
-        fl = float(pas.floor_ns_per_m([f_hz])[0]) * (1 - TIGHTEN)
         box = pas.margin if self.spec.objective != "passivity" else 1.0
-        alias = float(alias_weight([f_hz], self.plant.actuator, self.pas_box, self.dsp,
-                                   pas.structure_damping_ns_per_m, pas.above_hz, box)[0])
+        return alias_weight(f_hz, self.plant.actuator, self.pas_box, self.dsp,
+                            pas.structure_damping_ns_per_m, pas.above_hz, box)
+
+    def floor_slot(self, f_hz, dk: float, dc: float, alias: float | None = None) -> list:
+        """A passivity-floor sample: :meth:`slot` + floor / dref (tightened) + alias / dref
+        (:meth:`floor_alias`, computed here unless given)."""
+        fl = float(self.pas.floor_ns_per_m([f_hz])[0]) * (1 - TIGHTEN)
+        if alias is None:
+            alias = float(self.floor_alias([f_hz])[0])
         dref = self.act[ACT_FIELDS.index("dref")]
         return self.slot(f_hz, dk, dc) + [fl / dref, alias * (1 + TIGHTEN) / dref]
 
@@ -342,7 +348,9 @@ class Targets:
 
     def initial_floor(self) -> list:
         """Floor samples: every frequency of :meth:`floor_frequencies` x the box corners."""
-        out = [self.floor_slot(f, sk, sc) for f in self.floor_frequencies()
+        f = self.floor_frequencies()
+        alias = self.floor_alias(f)          # one evaluation per frequency, not per corner
+        out = [self.floor_slot(fi, sk, sc, float(ai)) for fi, ai in zip(f, alias, strict=True)
                for sk, sc in CORNERS]
         return out + [out[0]] * N_FLOOR_REFINE
 
